@@ -1,0 +1,1 @@
+"""On-demand benchmarks (``python -m benchmarks.<name>``); never part of the test suite."""

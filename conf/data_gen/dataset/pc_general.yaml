@@ -1,0 +1,8 @@
+# PC-general: tool reference points uniform over the workspace.
+name: pc_general
+mode: general
+gamma: 6.0   # unused by this mode; kept so both datasets share one schema
+sizes:
+  shipped: {n_objects: 60, configs_per_object: 400}
+  cpu: {n_objects: 300, configs_per_object: 2000}
+  paper: {n_objects: 3811, configs_per_object: 5000}  # 19.06 M configurations, as the paper

@@ -1,0 +1,1 @@
+"""Figures: scenes, galleries, heatmaps (matplotlib, headless)."""

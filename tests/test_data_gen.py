@@ -1,0 +1,120 @@
+"""The labelling CLI: validation, determinism, resumption after SIGKILL, Ray backend."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cagelearn.data.store import DatasetStore
+
+REPO = Path(__file__).resolve().parents[1]
+FAST = ["labeller.grid.cells_per_radius=8", "seed=3"]
+
+
+def run_cli(*overrides: str, check: bool = True) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "data_gen", *overrides, f"hydra.run.dir={REPO}/outputs/hydra/test"]
+    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"{cmd} failed:\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+def tree_digest(root: Path) -> dict[str, str]:
+    """sha256 of every file under ``root`` (relative paths), hidden temporaries excluded."""
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
+
+
+@pytest.mark.parametrize(
+    ("override", "needle"),
+    [
+        ("n_objects=0", "n_objects"),
+        ("configs_per_object=-5", "configs_per_object"),
+        ("workers=0", "workers"),
+        ("method=magic", "method"),
+        ("tool_diameter=40", "tool_diameter"),
+        ("n_tools=[5]", "n_tools"),
+    ],
+)
+def test_bad_parameters_fail_fast_naming_the_parameter(
+    tmp_path: Path, override: str, needle: str
+) -> None:
+    proc = run_cli(override, f"out_dir={tmp_path / 'ds'}", check=False)
+    assert proc.returncode != 0
+    assert needle in proc.stderr
+    assert not (tmp_path / "ds").exists(), "no work may start on bad parameters"
+
+
+def test_unknown_dataset_and_unwritable_out_dir(tmp_path: Path) -> None:
+    proc = run_cli("dataset=pc_nowhere", f"out_dir={tmp_path / 'ds'}", check=False)
+    assert proc.returncode != 0 and "pc_nowhere" in proc.stderr
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    proc = run_cli(f"out_dir={blocker / 'ds'}", "n_objects=2", "configs_per_object=2", check=False)
+    assert proc.returncode != 0 and "out_dir" in proc.stderr
+
+
+def test_generation_is_complete_split_by_object_and_worker_independent(tmp_path: Path) -> None:
+    args = ["dataset=pc_band", "n_objects=4", "configs_per_object=6", *FAST]
+    run_cli(*args, "workers=1", f"out_dir={tmp_path / 'one'}")
+    run_cli(*args, "workers=2", f"out_dir={tmp_path / 'two'}")
+    assert tree_digest(tmp_path / "one") == tree_digest(tmp_path / "two")
+    store = DatasetStore.open(tmp_path / "one")
+    assert len(store) == 24
+    shard = store.load_all()
+    assert sorted(np.unique(shard.object_index)) == [0, 1, 2, 3]
+    assert {o.split for o in store.objects} <= {"train", "val", "test"}
+    assert np.all(shard.labels.labeller == 1)
+    assert not (tmp_path / "one" / "parts").exists()
+
+
+def test_resume_after_sigkill_is_byte_identical(tmp_path: Path) -> None:
+    args = ["dataset=pc_general", "n_objects=6", "configs_per_object=8", "workers=1", *FAST]
+    run_cli(*args, f"out_dir={tmp_path / 'ref'}")
+
+    out = tmp_path / "killed"
+    cmd = [
+        sys.executable,
+        "-m",
+        "data_gen",
+        *args,
+        f"out_dir={out}",
+        f"hydra.run.dir={REPO}/outputs/hydra/test",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and len(list((out / "parts").glob("*.done"))) < 2:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (out / "manifest.json").exists(), "the run finished before it could be killed"
+    run_cli(*args, f"out_dir={out}")
+    assert tree_digest(out) == tree_digest(tmp_path / "ref")
+
+
+def test_resume_refuses_other_parameters(tmp_path: Path) -> None:
+    out = tmp_path / "ds"
+    run_cli("n_objects=2", "configs_per_object=3", *FAST, f"out_dir={out}")
+    proc = run_cli("n_objects=2", "configs_per_object=4", *FAST, f"out_dir={out}", check=False)
+    assert proc.returncode != 0 and "out_dir" in proc.stderr
+
+
+def test_ray_backend_on_a_local_instance_matches_the_pool(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    args = ["dataset=pc_band", "n_objects=3", "configs_per_object=4", *FAST]
+    run_cli(*args, "workers=1", f"out_dir={tmp_path / 'pool'}")
+    run_cli(*args, "backend=ray", "workers=2", f"out_dir={tmp_path / 'ray'}")
+    assert tree_digest(tmp_path / "pool") == tree_digest(tmp_path / "ray")

@@ -40,6 +40,7 @@ class DatasetStats:
                 f"{100 * self.frac_complete:.2f} % | {med} |")
 
 
+PAPER_COLOURS = {"pc_general": "tab:blue", "pc_band": "tab:orange"}  # as in the paper's Fig. 7
 HEADER = ("| dataset | objects | configurations | collision | in C_cage | complete cages "
           "| median Q_cl in C_cage |\n|---|---|---|---|---|---|---|")
 
@@ -67,7 +68,9 @@ def plot_histogram(stats: list[DatasetStats], out: Path) -> Path:
     q_max = max((s.q_cl_cage.max() for s in stats if len(s.q_cl_cage)), default=1.0)
     bins = np.linspace(0, q_max, 40)
     for s in stats:
-        ax.hist(s.q_cl_cage, bins=bins, alpha=0.6, label=f"{s.name} (n={len(s.q_cl_cage)})")
+        colour = PAPER_COLOURS.get(s.name)
+        ax.hist(s.q_cl_cage, bins=bins, alpha=0.6, color=colour,
+                label=f"{s.name} (n={len(s.q_cl_cage)})")
     ax.set_xlabel("Q_cl of partial cages [workspace units = px at 64x64]")
     ax.set_ylabel("configurations")
     ax.set_title("Distribution of Q_cl in C_cage (cf. paper Fig. 7)")

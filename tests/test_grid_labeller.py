@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from cagelearn.caging import label, label_batch
 from cagelearn.caging.grid import GridObject, grid_resolution, label_grid_batch
 from cagelearn.geometry import clearance, scale_disks, transform_disks
+from cagelearn.tools import default_tool_kinds
 
 
 def ring(n: int, radius: float, rho: float, phase: float = 0.0) -> np.ndarray:
@@ -39,14 +40,37 @@ def bottle_trap(gate: float, wall: float = 8.0, rho: float = 1.0) -> np.ndarray:
     The top side's inner end disks sit at ``(+-gate, wall)``; walls are overlapping disks.
     """
     pitch = 0.5 * rho
-    parts = [
+    sides = [
         segment_disks((-wall, -wall), (wall, -wall), rho, pitch),
         segment_disks((-wall, -wall), (-wall, wall), rho, pitch),
         segment_disks((wall, -wall), (wall, wall), rho, pitch),
         segment_disks((-wall, wall), (-gate, wall), rho, pitch),
         segment_disks((gate, wall), (wall, wall), rho, pitch),
     ]
-    return np.concatenate(parts)
+    return np.concatenate(sides)
+
+
+def hook_object() -> np.ndarray:
+    """A hook of radius-1.2 disks: a shank from (0, -8) to (0, 3) and a half-turn of radius 3."""
+    a = np.linspace(np.pi, 0.0, 25)
+    turn = np.column_stack([3 + 3 * np.cos(a), 3 + 3 * np.sin(a), np.full(25, 1.2)])
+    return np.concatenate([segment_disks((0, -8), (0, 3), 1.2, 0.4), turn])
+
+
+def tools_around(obj: np.ndarray, centre, rng: np.random.Generator) -> np.ndarray:
+    """4-6 short or long bars, roughly tangent, 9-12 units from ``centre``, collision-free."""
+    kinds = default_tool_kinds()
+    while True:
+        n = rng.integers(4, 7)
+        phi = (np.arange(n) + rng.uniform(-0.3, 0.3, n)) * 2 * np.pi / n
+        dist = rng.uniform(9, 12, n)
+        tilt = rng.normal(0, 0.3, n)
+        poses = np.column_stack(
+            [centre[0] + dist * np.cos(phi), centre[1] + dist * np.sin(phi), phi + np.pi / 2 + tilt]
+        )
+        tools = np.concatenate([kinds[rng.integers(1, 3)].disks(p) for p in poses])
+        if clearance(obj, tools) > 0.05:
+            return tools
 
 
 DISK = np.array([[0.0, 0.0, 1.0]])
@@ -181,6 +205,13 @@ def test_bar_escapes_a_bottle_only_by_turning() -> None:
     assert got.in_cage and not got.complete_cage
 
 
+def test_default_resolution_bar_in_bottle() -> None:
+    obj, tools = bar_object(), bottle_trap(gate=3.0)
+    got = label(obj, tools)
+    assert got.tolerance == pytest.approx(grid_resolution(obj).tolerance)
+    assert abs(got.q_cl - 1.0) <= got.tolerance and got.in_cage
+
+
 def test_scaling_the_scene_scales_the_labels() -> None:
     tools = bottle_trap(gate=3.0)
     base = label(bar_object(), tools, cells_per_radius=12)
@@ -259,3 +290,22 @@ def test_batch_matches_single_labels() -> None:
 def test_bad_options_raise(option: str, value: float) -> None:
     with pytest.raises(ValueError, match=option):
         label(DISK, ring(8, 6.0, 1.0), **{option: value})
+
+
+@pytest.mark.slow
+def test_hook_among_random_tools_is_consistent_across_resolutions() -> None:
+    """Dense reference at a coarse grid; coarse and default grids within their tolerances."""
+    obj = hook_object()
+    tiny, coarse, fine = (GridObject(obj, cells_per_radius=c) for c in (2, 8, 32))
+    rng = np.random.default_rng(7)
+    n_caged = 0
+    for n in range(60):
+        tools = tools_around(obj, fine.centre, rng)
+        a, b = coarse.label(tools), fine.label(tools)
+        assert abs(a.q_cl - b.q_cl) <= a.tolerance + b.tolerance
+        n_caged += b.in_cage
+        if n % 6 == 0:
+            res = tiny.resolution
+            expected = dense_reference(obj, tools, tiny.centre, res.step, res.n_theta)
+            assert tiny.label(tools).q_cl == pytest.approx(expected, abs=1e-12)
+    assert n_caged >= 5

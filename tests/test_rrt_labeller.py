@@ -49,6 +49,7 @@ def query(obj: np.ndarray, tools: np.ndarray, max_iterations: int = 500) -> Esca
         margin_factor=1.0,
         motion_step=1.0,
         resolution=TOL / 2,
+        straight_exit=True,
     )
 
 

@@ -15,8 +15,8 @@ Error bound. Neighbouring nodes move any object point by at most
 label's ``tolerance``; ``in_cage`` is decided with it.
 
 Escape. A popped node ends the flood once, in one of ``N_DIRECTIONS`` fixed directions ``u``, the
-rotated object lies entirely ahead of every tool disk by at least the current bottleneck
-(``min_i (R p_i + t) . u - r_i  -  max_j q_j . u + rho_j  >=  B``): the straight grid ray from the
+rotated object lies entirely ahead of every tool disk by at least the current bottleneck ``B``:
+``min_i ((R p_i + t) . u - r_i) - max_j (q_j . u + rho_j) >= B``. The grid staircase from the
 node along ``u`` then keeps clearance ``>= B`` for ever. Values are capped at ``eps_col`` (no
 escaping path can exceed it), and ties at the cap are broken towards that escape, so configurations
 far from any cage finish after a short, almost straight walk.
@@ -98,28 +98,16 @@ def grid_resolution(
     distance of a disk centre from the centre, so one rotation step moves no disk centre farther
     than one translation step (a single disk gets 3: its clearance does not depend on theta).
     """
-    obj = as_disks(object_disks, "object_disks")
-    _, rho_c, rho_obj = _object_frame(obj)
-    if step is None:
-        if not (math.isfinite(cells_per_radius) and cells_per_radius > 0):
-            raise ValueError(f"cells_per_radius must be > 0, got {cells_per_radius}")
-        step = rho_obj / cells_per_radius
-    elif not (math.isfinite(step) and step > 0):
-        raise ValueError(f"step must be > 0, got {step}")
-    if n_theta is None:
-        n_theta = max(3, math.ceil(2 * math.pi * rho_c / step))
-    elif int(n_theta) != n_theta or not 3 <= n_theta <= _KEY_MASK:
-        raise ValueError(f"n_theta must be an integer in [3, {_KEY_MASK}], got {n_theta}")
-    n_theta = int(n_theta)
-    d = math.sqrt(2) * step + rho_c * 2 * math.pi / n_theta
-    return GridResolution(step=float(step), n_theta=n_theta, tolerance=d / 2)
+    _, rho_c, rho_obj = _object_frame(as_disks(object_disks, "object_disks"))
+    return _resolution(rho_c, rho_obj, cells_per_radius, n_theta, step)
 
 
 class GridObject:
     """One object prepared for grid labelling of many tool configurations.
 
-    Holds the object's disks about its centre, rotated to every grid angle, grouped under bounding
-    circles for pruning, and their support values in the escape directions.
+    Holds the object's disks about its centre (attributes ``centre`` in scene coordinates and
+    ``circumradius`` about it), rotated to every grid angle, grouped under bounding circles for
+    pruning, and their support values in the escape directions.
     """
 
     def __init__(
@@ -131,18 +119,18 @@ class GridObject:
     ) -> None:
         obj = as_disks(object_disks, "object_disks")
         self._object_disks = obj
-        self.resolution = grid_resolution(obj, cells_per_radius, n_theta, step)
-        self.centre, _, self.rho_obj = _object_frame(obj)
+        self.centre, rho_c, rho_obj = _object_frame(obj)
+        self.circumradius = rho_obj
+        self.resolution = _resolution(rho_c, rho_obj, cells_per_radius, n_theta, step)
         local = obj.copy()
         local[:, :2] -= self.centre
         order, starts = _group_disks(local[:, :2], MAX_GROUP_SIZE)
         local = local[order]
-        self.radii = np.ascontiguousarray(local[:, 2])
-        self.group_starts = starts
+        radii = np.ascontiguousarray(local[:, 2])
         group_centres = np.array(
             [local[a:b, :2].mean(axis=0) for a, b in itertools.pairwise(starts)]
         )
-        self.group_radii = np.array(
+        group_radii = np.array(
             [
                 np.max(np.hypot(*(local[a:b, :2] - c).T) + local[a:b, 2])
                 for (a, b), c in zip(itertools.pairwise(starts), group_centres, strict=True)
@@ -150,38 +138,31 @@ class GridObject:
         )
         angles = np.arange(self.resolution.n_theta) * (2 * np.pi / self.resolution.n_theta)
         cos, sin = np.cos(angles)[:, None], np.sin(angles)[:, None]
-        self.rot_x = np.ascontiguousarray(cos * local[:, 0] - sin * local[:, 1])
-        self.rot_y = np.ascontiguousarray(sin * local[:, 0] + cos * local[:, 1])
-        self.group_x = np.ascontiguousarray(cos * group_centres[:, 0] - sin * group_centres[:, 1])
-        self.group_y = np.ascontiguousarray(sin * group_centres[:, 0] + cos * group_centres[:, 1])
+
+        def rotated(xy: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+            """``(n_theta, n)`` x and y of the points ``xy`` (``(n, 2)``) at every grid angle."""
+            x = np.ascontiguousarray(cos * xy[:, 0] - sin * xy[:, 1])
+            return x, np.ascontiguousarray(sin * xy[:, 0] + cos * xy[:, 1])
+
+        rot_x, rot_y = rotated(local[:, :2])
+        group_x, group_y = rotated(group_centres)
         phi = np.arange(N_DIRECTIONS) * (2 * np.pi / N_DIRECTIONS)
         # exact axis directions (cos(pi / 2) = 6e-17 would leak into the escape test)
-        self.dir_x, self.dir_y = (
-            np.where(np.abs(f(phi)) < 1e-15, 0.0, f(phi)) for f in (np.cos, np.sin)
-        )
+        dir_x, dir_y = (np.where(np.abs(f(phi)) < 1e-15, 0.0, f(phi)) for f in (np.cos, np.sin))
         # support[k, u] = min_i (R(theta_k) p_i . u - r_i): the object's trailing extent along u
-        proj = self.rot_x[:, :, None] * self.dir_x + self.rot_y[:, :, None] * self.dir_y
-        self.support = np.ascontiguousarray(np.min(proj - self.radii[None, :, None], axis=1))
+        proj = rot_x[:, :, None] * dir_x + rot_y[:, :, None] * dir_y
+        support = np.ascontiguousarray(np.min(proj - radii[None, :, None], axis=1))
+        self._kernel_object = (
+            rot_x, rot_y, radii, group_x, group_y, group_radii, starts, rho_obj, support,
+            dir_x, dir_y,
+        )  # fmt: skip
 
     def flood(self, tool_disks: Disks, eps_col: float) -> FloodResult:
-        """Grid bottleneck for tools ``(M, 3)``; ``eps_col`` (> 0) caps the node values."""
-        tools = np.ascontiguousarray(tool_disks, dtype=np.float64).copy()
+        """Grid bottleneck among tools ``(M, 3)``; node values are capped at ``eps_col`` (> 0)."""
+        tools = np.array(tool_disks, dtype=np.float64, order="C")
         tools[:, :2] -= self.centre
         q, complete, n_popped, n_eval = _widest_escape(
-            self.rot_x,
-            self.rot_y,
-            self.radii,
-            self.group_x,
-            self.group_y,
-            self.group_radii,
-            self.group_starts,
-            self.rho_obj,
-            self.support,
-            self.dir_x,
-            self.dir_y,
-            tools,
-            self.resolution.step,
-            float(eps_col),
+            *self._kernel_object, tools, self.resolution.step, float(eps_col)
         )
         return FloodResult(float(q), bool(complete), int(n_popped), int(n_eval))
 
@@ -221,6 +202,25 @@ def label_grid_batch(
     return [grid_object.label(t) for t in tool_disks]
 
 
+def _resolution(
+    rho_c: float, rho_obj: float, cells_per_radius: float, n_theta: int | None, step: float | None
+) -> GridResolution:
+    """Validate the options and fill in the defaults (see :func:`grid_resolution`)."""
+    if step is None:
+        if not (math.isfinite(cells_per_radius) and cells_per_radius > 0):
+            raise ValueError(f"cells_per_radius must be > 0, got {cells_per_radius}")
+        step = rho_obj / cells_per_radius
+    elif not (math.isfinite(step) and step > 0):
+        raise ValueError(f"step must be > 0, got {step}")
+    if n_theta is None:
+        n_theta = max(3, math.ceil(2 * math.pi * rho_c / step))
+    elif int(n_theta) != n_theta or not 3 <= n_theta <= _KEY_MASK:
+        raise ValueError(f"n_theta must be an integer in [3, {_KEY_MASK}], got {n_theta}")
+    n_theta = int(n_theta)
+    d = math.sqrt(2) * step + rho_c * 2 * math.pi / n_theta
+    return GridResolution(step=float(step), n_theta=n_theta, tolerance=d / 2)
+
+
 def _object_frame(obj: Disks) -> tuple[NDArray[np.float64], float, float]:
     """Centre, largest centre distance ``rho_c`` and circumradius ``rho_obj`` about the centre.
 
@@ -230,30 +230,27 @@ def _object_frame(obj: Disks) -> tuple[NDArray[np.float64], float, float]:
     """
     xy, r = obj[:, :2], obj[:, 2]
 
+    def distances(c: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1])
+
     def margins(v: NDArray[np.float64]) -> NDArray[np.float64]:
-        return v[2] - np.hypot(xy[:, 0] - v[0], xy[:, 1] - v[1]) - r
+        return v[2] - distances(v) - r
 
     def margins_jac(v: NDArray[np.float64]) -> NDArray[np.float64]:
-        diff = v[:2] - xy
-        unit = diff / np.maximum(np.hypot(diff[:, 0], diff[:, 1]), 1e-300)[:, None]
+        unit = (v[:2] - xy) / np.maximum(distances(v), 1e-300)[:, None]
         return np.column_stack([-unit, np.ones(len(xy))])
 
     start = xy.mean(axis=0)
-    v0 = np.array([*start, -np.min(margins(np.array([*start, 0.0])))])
     found = minimize(
         lambda v: v[2],
-        v0,
+        np.array([*start, np.max(distances(start) + r)]),
         jac=lambda v: np.array([0.0, 0.0, 1.0]),
         constraints={"type": "ineq", "fun": margins, "jac": margins_jac},
         method="SLSQP",
         options={"ftol": 1e-12, "maxiter": 200},
     ).x[:2]
-    dist_found = np.hypot(xy[:, 0] - found[0], xy[:, 1] - found[1])
-    dist_start = np.hypot(xy[:, 0] - start[0], xy[:, 1] - start[1])
-    if np.max(dist_found + r) < np.max(dist_start + r):
-        centre, dist = found, dist_found
-    else:
-        centre, dist = start, dist_start
+    centre = min((found, start), key=lambda c: np.max(distances(c) + r))
+    dist = distances(centre)
     return centre, float(dist.max()), float(np.max(dist + r))
 
 
@@ -279,8 +276,13 @@ def _group_disks(centres: NDArray[np.float64], max_size: int) -> tuple[NDArray, 
 
 
 @numba.njit(cache=True, inline="always")
+def _column_key(i: int, j: int) -> int:
+    return ((i + _KEY_OFFSET) << _KEY_BITS) | (j + _KEY_OFFSET)
+
+
+@numba.njit(cache=True, inline="always")
 def _node_key(i: int, j: int, k: int) -> int:
-    return ((i + _KEY_OFFSET) << (2 * _KEY_BITS)) | ((j + _KEY_OFFSET) << _KEY_BITS) | k
+    return (_column_key(i, j) << _KEY_BITS) | k
 
 
 @numba.njit(cache=True, inline="always")
@@ -290,28 +292,38 @@ def _hash(key: int, mask: int) -> int:
 
 
 @numba.njit(cache=True)
-def _set_insert(keys, key, mask) -> bool:
-    """Insert ``key`` into the open-addressing set ``keys``; False if it was there."""
-    slot = _hash(key, mask)
-    while True:
-        k = keys[slot]
-        if k == key:
-            return False
-        if k == _EMPTY:
-            keys[slot] = key
-            return True
+def _column_slot(col_keys, column, mask) -> int:
+    """Slot of ``column`` (an ``(i, j)`` key) in the open-addressing table, or its empty slot."""
+    slot = _hash(column, mask)
+    while col_keys[slot] != column and col_keys[slot] != _EMPTY:
         slot = (slot + 1) & mask
+    return slot
 
 
 @numba.njit(cache=True)
-def _set_grow(keys):
-    """The same set in twice the capacity."""
-    new = np.full(2 * keys.shape[0], _EMPTY, dtype=np.int64)
-    mask = new.shape[0] - 1
-    for key in keys:
-        if key != _EMPTY:
-            _set_insert(new, key, mask)
-    return new
+def _column_row(col_keys, col_rows, column, n_columns):
+    """Row of the theta bitset of ``column``, adding it as row ``n_columns`` if new.
+
+    Returns ``(row, n_columns)``; the caller keeps the table at most half full.
+    """
+    slot = _column_slot(col_keys, column, col_keys.shape[0] - 1)
+    if col_keys[slot] == _EMPTY:
+        col_keys[slot] = column
+        col_rows[slot] = n_columns
+        n_columns += 1
+    return col_rows[slot], n_columns
+
+
+@numba.njit(cache=True)
+def _grow_columns(col_keys, col_rows):
+    """The same column table in twice the capacity."""
+    keys = np.full(2 * col_keys.shape[0], _EMPTY, dtype=np.int64)
+    rows = np.empty(2 * col_keys.shape[0], dtype=np.int64)
+    for slot in range(col_keys.shape[0]):
+        if col_keys[slot] != _EMPTY:
+            new = _column_slot(keys, col_keys[slot], keys.shape[0] - 1)
+            keys[new], rows[new] = col_keys[slot], col_rows[slot]
+    return keys, rows
 
 
 @numba.njit(cache=True, inline="always")
@@ -423,8 +435,11 @@ def _widest_escape(
     for u in range(n_dir):
         tool_support[u] = np.max(tools[:, 0] * dir_x[u] + tools[:, 1] * dir_y[u] + tools[:, 2])
 
-    seen = np.full(1 << 14, _EMPTY, dtype=np.int64)
-    n_seen = 0
+    # visited nodes: a theta bitset (n_words int64) per (i, j) column, columns found by hashing
+    n_words = (n_theta + 63) // 64
+    col_keys = np.full(1 << 10, _EMPTY, dtype=np.int64)
+    col_rows = np.empty(1 << 10, dtype=np.int64)
+    bits = np.zeros((1 << 9, n_words), dtype=np.int64)
     val = np.empty(1 << 12)
     score = np.empty(1 << 12)
     key = np.empty(1 << 12, dtype=np.int64)
@@ -434,12 +449,11 @@ def _widest_escape(
         0.0, 0.0, 0, rot_x, rot_y, radii, gx, gy, gr, gstarts, rho_obj, tools, cap, -1
     )
     n_eval = 1
-    key0 = _node_key(0, 0, 0)
-    _set_insert(seen, key0, seen.shape[0] - 1)
-    n_seen = 1
+    row0, n_columns = _column_row(col_keys, col_rows, _column_key(0, 0), 0)
+    bits[row0, 0] = 1
     n_heap = 0
     if v0 > 0:
-        _heap_push(val, score, key, pair, 0, min(v0, cap), 0.0, key0, p0)
+        _heap_push(val, score, key, pair, 0, v0, 0.0, _node_key(0, 0, 0), p0)
         n_heap = 1
     bottleneck = np.inf
     n_pop = 0
@@ -457,18 +471,28 @@ def _widest_escape(
             return bottleneck, False, n_pop, n_eval
         if abs(i) + 1 >= _KEY_OFFSET or abs(j) + 1 >= _KEY_OFFSET:
             raise ValueError("grid flood left the indexable range: step too small for the scene")
+        if 2 * (n_columns + 9) > col_keys.shape[0]:
+            col_keys, col_rows = _grow_columns(col_keys, col_rows)
+        if n_columns + 9 > bits.shape[0]:
+            grown = np.zeros((2 * bits.shape[0], n_words), dtype=np.int64)
+            grown[: bits.shape[0]] = bits
+            bits = grown
         for di in range(-1, 2):
             for dj in range(-1, 2):
+                row, n_columns = _column_row(
+                    col_keys, col_rows, _column_key(i + di, j + dj), n_columns
+                )
                 for dk in range(-1, 2):
-                    if di == 0 and dj == 0 and dk == 0:
-                        continue
-                    kn = (k + dk) % n_theta
+                    kn = k + dk
+                    if kn < 0:
+                        kn = n_theta - 1
+                    elif kn == n_theta:
+                        kn = 0
+                    flag = np.int64(1) << (kn & 63)
+                    if bits[row, kn >> 6] & flag:
+                        continue  # seen before (or the popped node itself)
+                    bits[row, kn >> 6] |= flag
                     nkey = _node_key(i + di, j + dj, kn)
-                    if 2 * (n_seen + 1) > seen.shape[0]:
-                        seen = _set_grow(seen)
-                    if not _set_insert(seen, nkey, seen.shape[0] - 1):
-                        continue
-                    n_seen += 1
                     txn, tyn = (i + di) * step, (j + dj) * step
                     vn, pn = _clearance_at(
                         txn,

@@ -16,6 +16,8 @@ Geometry used by the planner (all lengths in the scene's units):
 * Translation bounds: the square about ``c`` of half side ``R + eps_col + margin_factor * reach``.
 * SE(2) metric: translation distance plus ``arm`` times the shortest-arc angle, a bound on the
   largest disk-centre displacement; the RRT range is ``range_factor * reach`` in that metric.
+* Straight exit (default on): a tree state also counts as escaped when the radial translation
+  from it (away from ``c``) out of the ball is certified free; that segment completes the path.
 
 Motion checks are certified, not sampled: clearance is 1-Lipschitz in the disk-centre
 displacement, so a segment whose interpolated poses, ``h`` apart, have margins
@@ -48,7 +50,7 @@ DEFAULT_TOL: float = 0.05
 DEFAULT_MAX_ITERATIONS: int = 10_000
 """Default RRT iteration cap per escape query (the paper used 4,000,000)."""
 
-DEFAULT_RANGE_FACTOR: float = 0.5
+DEFAULT_RANGE_FACTOR: float = 0.05
 """Default RRT range (largest extension) in units of the object's bounding radius."""
 
 DEFAULT_MARGIN_FACTOR: float = 1.0
@@ -58,9 +60,13 @@ _OMPL_SEED_HIGH: int = 2**31 - 1
 """OMPL seeds are drawn in ``[1, 2^31 - 1]`` (OMPL ignores a seed of 0)."""
 
 __all__ = [
+    "DEFAULT_MARGIN_FACTOR",
     "DEFAULT_MAX_ITERATIONS",
+    "DEFAULT_RANGE_FACTOR",
     "DEFAULT_TOL",
+    "CertifiedSegment",
     "EscapeQuery",
+    "EscapeResult",
     "PoseClearance",
     "label_rrt",
     "label_rrt_batch",
@@ -156,7 +162,7 @@ class CertifiedSegment:
         right_s, right_m = s[1:], margin[1:]
         open_ = left_m + right_m <= h
         while np.any(open_):
-            if h / 2 < self.resolution:
+            if h <= self.resolution:  # free samples h apart: clearance > eps - h / 2 between
                 return True
             left_s, left_m = left_s[open_], left_m[open_]
             right_s, right_m = right_s[open_], right_m[open_]
@@ -199,17 +205,15 @@ class _SegmentMotionValidator(ob.MotionValidator):
 
 
 class _EscapeGoal(ob.GoalRegion):
-    """Reference point outside the ball of ``radius`` about ``centre``."""
+    """OMPL goal region: states from which ``distance(pose)`` (>= 0) is 0 have escaped."""
 
-    def __init__(self, si: ob.SpaceInformation, centre: NDArray, radius: float) -> None:
+    def __init__(self, si: ob.SpaceInformation, distance: Callable[[NDArray], float]) -> None:
         super().__init__(si)
-        self.centre = (float(centre[0]), float(centre[1]))
-        self.radius = radius
+        self.distance = distance
         self.setThreshold(1e-9)  # isSatisfied is distanceGoal < threshold: must be positive
 
     def distanceGoal(self, state: ob.State) -> float:  # OMPL's name
-        d = math.hypot(state.getX() - self.centre[0], state.getY() - self.centre[1])
-        return max(0.0, self.radius - d)
+        return self.distance(_state_pose(state))
 
 
 @dataclass(frozen=True)
@@ -232,6 +236,8 @@ class EscapeQuery:
         margin_factor: the translation box exceeds the escape ball by ``margin_factor * reach``.
         motion_step: initial interpolation spacing of motion checks (scene units).
         resolution: finest interpolation spacing (scene units).
+        straight_exit: also count a state as escaped when the straight translation from it,
+            away from the tools' centre, to the escape region is certified free.
     """
 
     def __init__(
@@ -244,10 +250,12 @@ class EscapeQuery:
         margin_factor: float,
         motion_step: float,
         resolution: float,
+        straight_exit: bool,
     ) -> None:
         self.geometry = PoseClearance(object_disks, tool_disks)
         self.segment = CertifiedSegment(self.geometry, motion_step, resolution)
         self.max_iterations = max_iterations
+        self.straight_exit = straight_exit
         self.eps_col = clearance(object_disks, tool_disks)
         self.centre = np.mean(tool_disks[:, :2], axis=0)
         tool_extent = float(
@@ -285,7 +293,7 @@ class EscapeQuery:
         start.setYaw(0.0)
         pdef = ob.ProblemDefinition(si)
         pdef.addStartState(start)
-        pdef.setGoal(_EscapeGoal(si, self.centre, self.ball_radius + eps))
+        pdef.setGoal(_EscapeGoal(si, self.escape_distance))
         planner = og.RRT(si)
         planner.setRange(self.range)
         planner.setProblemDefinition(pdef)
@@ -293,6 +301,24 @@ class EscapeQuery:
         counter = _IterationCap(self.max_iterations)
         planner.solve(ob.PlannerTerminationCondition(counter))
         return EscapeResult(pdef.hasExactSolution(), counter.count, validator.motions)
+
+    def escape_distance(self, pose: NDArray[np.float64]) -> float:
+        """How far ``pose``'s reference point is from the escape region at the current offset.
+
+        0 outside the ball of radius ``R + eps``; with ``straight_exit`` also 0 where the
+        radial translation from ``pose`` out to that ball is certified free (that segment
+        completes an escaping path).
+        """
+        offset = pose[:2] - self.centre
+        d = math.hypot(offset[0], offset[1])
+        gap = self.ball_radius + self.segment.eps - d
+        if gap <= 0:
+            return 0.0
+        if self.straight_exit:
+            direction = offset / d if d > 0 else np.array([1.0, 0.0])
+            if self.segment.is_free(pose, np.array([*(gap * direction), 0.0])):
+                return 0.0
+        return gap
 
     def _state_checker(self, eps: float) -> Callable[[ob.State], bool]:
         def is_valid(state: ob.State) -> bool:
@@ -334,12 +360,15 @@ def _check_options(
     margin_factor: float,
     motion_step: float | None,
     resolution: float | None,
+    straight_exit: bool,
 ) -> None:
     _check_positive("tol", tol)
     _check_positive("range_factor", range_factor)
     _check_positive("margin_factor", margin_factor)
     _check_positive("motion_step", motion_step, allow_none=True)
     _check_positive("resolution", resolution, allow_none=True)
+    if not isinstance(straight_exit, (bool, np.bool_)):
+        raise ValueError(f"straight_exit must be a bool, got {straight_exit!r}")
     if (
         isinstance(max_iterations, bool)
         or not isinstance(max_iterations, (int, np.integer))
@@ -366,13 +395,16 @@ def label_rrt(
     margin_factor: float = DEFAULT_MARGIN_FACTOR,
     motion_step: float | None = None,
     resolution: float | None = None,
+    straight_exit: bool = True,
 ) -> CageLabel:
     """Label one configuration with Alg. 1; options as in :func:`label_rrt_batch`.
 
     ``seed`` is an integer or a sequence of integers (it seeds ``numpy.random.default_rng``,
     which draws one OMPL seed per escape query).
     """
-    _check_options(tol, max_iterations, range_factor, margin_factor, motion_step, resolution)
+    _check_options(
+        tol, max_iterations, range_factor, margin_factor, motion_step, resolution, straight_exit
+    )
     _check_seed(seed)
     obj = as_disks(object_disks, "object_disks")
     tools = as_disks(tool_disks, "tool_disks")
@@ -388,6 +420,7 @@ def label_rrt(
         margin_factor=margin_factor,
         motion_step=0.5 * float(np.min(tools[:, 2])) if motion_step is None else motion_step,
         resolution=tol / 2 if resolution is None else resolution,
+        straight_exit=straight_exit,
     )
     seeds = np.random.default_rng(seed)
 
@@ -418,6 +451,7 @@ def label_rrt_batch(
     margin_factor: float = DEFAULT_MARGIN_FACTOR,
     motion_step: float | None = None,
     resolution: float | None = None,
+    straight_exit: bool = True,
 ) -> list[CageLabel]:
     """Label configurations of one object with Alg. 1 (bisection over OMPL RRT escape queries).
 
@@ -436,6 +470,9 @@ def label_rrt_batch(
         motion_step: initial spacing of motion-check poses (largest disk-centre displacement);
             default half the smallest tool radius.
         resolution: finest motion-check spacing; default ``tol / 2``.
+        straight_exit: a tree state also counts as escaped when the radial translation from
+            it to the escape region is certified free (the path is then tree + that segment);
+            ``False`` runs the RRT all the way to the escape region.
 
     Returns:
         One :class:`CageLabel` per configuration, ``method="rrt"``, ``tolerance=tol``.
@@ -453,6 +490,7 @@ def label_rrt_batch(
             margin_factor=margin_factor,
             motion_step=motion_step,
             resolution=resolution,
+            straight_exit=straight_exit,
         )
         for k, tools in enumerate(tool_disks)
     ]

@@ -1,9 +1,11 @@
 """``python -m benchmarks.agreement``: grid vs rrt labeller on sampled PC-band / PC-general scenes.
 
 For ``--objects`` library objects and each dataset mode, samples ``--configs`` configurations per
-object, labels each with both labellers, and reports the in_cage agreement, the median |Δq_cl| in
-workspace units and in grid cells, and the per-config time of each labeller. Writes a scatter
-plot and a JSON summary to ``--out``.
+object; random configurations are mostly far from any cage, so ``--cage-configs`` more PC-band
+configurations per object are picked among those the grid labeller puts in C_cage (mode
+"band-cage", the hard cases). Each is labelled by both labellers; reports the in_cage agreement,
+the median |Δq_cl| in workspace units and in grid cells, and the per-config time of each
+labeller. Writes a scatter plot and a JSON summary to ``--out``.
 """
 
 from __future__ import annotations
@@ -46,18 +48,34 @@ class Pair:
     seconds_rrt: float
 
 
-def label_object(args: tuple[int, int, int, dict]) -> list[Pair]:
-    """Sample and label ``configs`` configurations per mode around library object ``index``."""
-    index, seed, configs, rrt_options = args
-    approx = approximate_by_disks(library_shape(seed, index).polygon)
+MODES = ("band", "general", "band-cage")
+CAGE_CANDIDATES = 300
+
+
+def sampled_tools(obj: np.ndarray, a_e: float, mode: str, n: int, rng: np.random.Generator,
+                  ) -> list[np.ndarray]:
+    """``n`` tool-disk arrays; for "band-cage", PC-band ones the grid labeller puts in C_cage."""
     kinds = default_tool_kinds()
+    base = "band" if mode == "band-cage" else mode
+    m = CAGE_CANDIDATES if mode == "band-cage" else n
+    cfg = sample_configurations(obj, m, mode=base, kinds=kinds, rng=rng, a_e=a_e)
+    tools = [cfg.tool_disks(i, kinds) for i in range(len(cfg))]
+    if mode == "band-cage":
+        labels = label_batch(obj, tools, method="grid")
+        tools = [t for t, lab in zip(tools, labels, strict=True) if lab.in_cage]
+    return tools[:n]
+
+
+def label_object(args: tuple[int, int, int, int, dict]) -> list[Pair]:
+    """Sample and label configurations of every mode around library object ``index``."""
+    index, seed, configs, cage_configs, rrt_options = args
+    approx = approximate_by_disks(library_shape(seed, index).polygon)
     step = grid_resolution(approx.disks).step
     pairs = []
-    for mode in ("band", "general"):
-        rng = np.random.default_rng([seed, index, 0 if mode == "band" else 1])
-        cfg = sample_configurations(approx.disks, configs, mode=mode, kinds=kinds, rng=rng,
-                                    a_e=approx.a_e)
-        tools = [cfg.tool_disks(i, kinds) for i in range(len(cfg))]
+    for m, mode in enumerate(MODES):
+        rng = np.random.default_rng([seed, index, m])
+        n = cage_configs if mode == "band-cage" else configs
+        tools = sampled_tools(approx.disks, approx.a_e, mode, n, rng)
         for i, t in enumerate(tools):
             t0 = time.perf_counter()
             (g,) = label_batch(approx.disks, [t], method="grid")
@@ -93,17 +111,20 @@ def summarise(pairs: list[Pair]) -> dict:
         }
 
     out = {"all": stats(pairs)}
-    for mode in ("band", "general"):
-        out[mode] = stats([p for p in pairs if p.mode == mode])
+    for mode in MODES:
+        ps = [p for p in pairs if p.mode == mode]
+        if ps:
+            out[mode] = stats(ps)
     return out
 
 
 def plot(pairs: list[Pair], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
-    for mode, colour in (("band", "tab:orange"), ("general", "tab:blue")):
+    colours = {"band": "tab:orange", "general": "tab:blue", "band-cage": "tab:red"}
+    for mode, colour in colours.items():
         ps = [p for p in pairs if p.mode == mode]
         ax.scatter([p.q_grid for p in ps], [p.q_rrt for p in ps], s=8, alpha=0.6,
-                   c=colour, label=f"PC-{mode}")
+                   c=colour, label=mode)
     lim = max(max(p.q_grid for p in pairs), max(p.q_rrt for p in pairs)) * 1.05
     ax.plot([0, lim], [0, lim], "k--", lw=0.8)
     ax.set_xlabel("Q_cl grid labeller")
@@ -118,13 +139,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", type=int, default=20)
     parser.add_argument("--configs", type=int, default=5, help="per object and mode")
+    parser.add_argument("--cage-configs", type=int, default=2, help="per object, in C_cage")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--max-iterations", type=int, default=None)
     parser.add_argument("--out", type=Path, default=Path("outputs/bench/agreement"))
     args = parser.parse_args()
     rrt_options = {} if args.max_iterations is None else {"max_iterations": args.max_iterations}
-    jobs = [(i, args.seed, args.configs, rrt_options) for i in range(args.objects)]
+    jobs = [(i, args.seed, args.configs, args.cage_configs, rrt_options)
+            for i in range(args.objects)]
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
         pairs = [p for part in pool.map(label_object, jobs) for p in part]
     summary = summarise(pairs)

@@ -2,8 +2,10 @@
 
 * grid labeller, one process: configurations/s on PC-band and PC-general mixes;
 * the labelling job (``data_gen.runner.generate``) with 1 and 2 workers: speed-up;
-* rrt labeller (Alg. 1) at the default cap and at ``--paper-cap`` on a few configurations:
-  seconds/configuration and the ratio to the grid labeller.
+* rrt labeller (Alg. 1) against the grid labeller on the same configurations: a PC-band mix at
+  the default cap, and C_cage configurations (the expensive ones: failing escape queries run to
+  the cap) at the default cap and at ``--cap`` (default 100,000), with the time at the paper's
+  4,000,000 iterations extrapolated linearly from the latter (labelled as such).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.agreement import sampled_tools as pick_tools
 from cagelearn.caging import label_batch
 from cagelearn.disks import approximate_by_disks
 from cagelearn.sampling import sample_configurations
@@ -57,8 +60,7 @@ def main() -> None:
     parser.add_argument("--objects", type=int, default=10)
     parser.add_argument("--configs", type=int, default=200)
     parser.add_argument("--rrt-configs", type=int, default=3, help="per object, 3 objects")
-    parser.add_argument("--paper-cap", type=int, default=4_000_000)
-    parser.add_argument("--skip-paper", action="store_true", help="skip the 4M-iteration runs")
+    parser.add_argument("--cap", type=int, default=100_000, help="rrt iteration cap measured")
     args = parser.parse_args()
     rows = []
     label_batch(*sampled_tools(1, 2, "band")[0], method="grid")  # compile / load the cache
@@ -74,17 +76,28 @@ def main() -> None:
     rows.append(("labelling job, 16 objects x 400 PC-band", f"1 worker {t1:.1f} s, "
                  f"2 workers {t2:.1f} s, speed-up {t1 / t2:.2f}x"))
 
-    rrt_scenes = [(o, t[: args.rrt_configs]) for o, t in sampled_tools(3, args.rrt_configs,
-                                                                        "band")]
-    grid_rrt_scenes = seconds_per_config(rrt_scenes, "grid")
-    rrt_default = seconds_per_config(rrt_scenes, "rrt")
-    rows.append(("rrt, default cap, same PC-band configs",
-                 f"{rrt_default:.2f} s/config ({rrt_default / grid_rrt_scenes:,.0f}x grid)"))
-    if not args.skip_paper:
-        rrt_paper = seconds_per_config(rrt_scenes, "rrt", max_iterations=args.paper_cap)
-        rows.append((f"rrt, cap {args.paper_cap:,} (paper-like)",
-                     f"{rrt_paper:.1f} s/config ({rrt_paper / grid_rrt_scenes:,.0f}x grid)"))
-    rows.append(("grid on those same configs", f"{1000 * grid_rrt_scenes:.2f} ms/config"))
+    mix = [(o, t[: args.rrt_configs]) for o, t in sampled_tools(3, args.rrt_configs, "band")]
+    grid_mix = seconds_per_config(mix, "grid")
+    rrt_mix = seconds_per_config(mix, "rrt")
+    rows.append(("rrt (cap 10,000) vs grid, PC-band mix",
+                 f"{rrt_mix:.3f} s vs {1000 * grid_mix:.2f} ms per config "
+                 f"({rrt_mix / grid_mix:,.0f}x)"))
+    cages = []
+    for i in range(3):
+        approx = approximate_by_disks(library_shape(0, i).polygon)
+        tools = pick_tools(approx.disks, approx.a_e, "band-cage", 1, np.random.default_rng(i))
+        cages.append((approx.disks, tools))
+    grid_cage = seconds_per_config(cages, "grid")
+    rrt_cage = seconds_per_config(cages, "rrt")
+    rrt_cap = seconds_per_config(cages, "rrt", max_iterations=args.cap)
+    paper = rrt_cap * 4_000_000 / args.cap
+    rows.append(("C_cage configs: grid", f"{1000 * grid_cage:.1f} ms per config"))
+    rows.append(("C_cage configs: rrt, cap 10,000",
+                 f"{rrt_cage:.1f} s per config ({rrt_cage / grid_cage:,.0f}x grid)"))
+    rows.append((f"C_cage configs: rrt, cap {args.cap:,}",
+                 f"{rrt_cap:.1f} s per config ({rrt_cap / grid_cage:,.0f}x grid)"))
+    rows.append(("C_cage configs: rrt, cap 4,000,000 (paper), extrapolated",
+                 f"~{paper / 60:.0f} min per config (~{paper / grid_cage:,.0f}x grid)"))
     print("| measure | value |\n|---|---|")
     for name, value in rows:
         print(f"| {name} | {value} |")

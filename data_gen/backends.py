@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import ctypes
+import os
+import signal
+import sys
+import threading
+import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
@@ -21,9 +27,28 @@ def run_jobs(jobs: Sequence[ObjectJob], params: GenerationParams) -> Iterator[in
     return _run_pool(jobs, params.workers)
 
 
+def _die_with_parent() -> None:
+    """Pool-worker initializer: end this worker when the parent dies (even by SIGKILL)."""
+    if sys.platform.startswith("linux"):
+        pr_set_pdeathsig = 1
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+        if os.getppid() == 1:  # the parent died before prctl took effect
+            os._exit(1)
+        return
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _run_pool(jobs: Sequence[ObjectJob], workers: int) -> Iterator[int]:
     ctx = get_context("spawn")  # no inherited OMPL / numba / thread state
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                             initializer=_die_with_parent) as pool:
         pending = {pool.submit(run_job, j) for j in jobs}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)

@@ -18,6 +18,7 @@ import numpy as np
 
 from cagelearn.data.store import DatasetStore
 from cagelearn.datasets import SHIPPED_DATASETS
+from cagelearn.plotting.io import save_figure
 
 
 @dataclass(frozen=True)
@@ -75,11 +76,7 @@ def plot_histogram(stats: list[DatasetStats], out: Path) -> Path:
     ax.set_ylabel("configurations")
     ax.set_title("Distribution of Q_cl in C_cage (cf. paper Fig. 7)")
     ax.legend()
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)
 
 
 def main() -> None:

@@ -79,29 +79,41 @@ def test_generation_is_complete_split_by_object_and_worker_independent(tmp_path:
     assert not (tmp_path / "one" / "parts").exists()
 
 
-def test_resume_after_sigkill_is_byte_identical(tmp_path: Path) -> None:
-    args = ["dataset=pc_general", "n_objects=6", "configs_per_object=8", "workers=1", *FAST]
-    run_cli(*args, f"out_dir={tmp_path / 'ref'}")
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    stat = Path(f"/proc/{pid}/stat")
+    return not (stat.exists() and stat.read_text().split()[2] == "Z")
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_resume_after_sigkill_is_byte_identical(tmp_path: Path, workers: int) -> None:
+    args = ["dataset=pc_general", "n_objects=6", "configs_per_object=8", *FAST]
+    run_cli(*args, "workers=1", f"out_dir={tmp_path / 'ref'}")
 
     out = tmp_path / "killed"
-    cmd = [
-        sys.executable,
-        "-m",
-        "data_gen",
-        *args,
-        f"out_dir={out}",
-        f"hydra.run.dir={REPO}/outputs/hydra/test",
-    ]
-    proc = subprocess.Popen(
-        cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
-    )
+    cmd = [sys.executable, "-m", "data_gen", *args, f"workers={workers}", f"out_dir={out}",
+           f"hydra.run.dir={REPO}/outputs/hydra/test"]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and len(list((out / "parts").glob("*.done"))) < 2:
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
+        time.sleep(0.02)
+    workers_pids = [c for c in _children(proc.pid)]
+    proc.send_signal(signal.SIGKILL)  # the main process only, as a user's `kill -9 PID`
     proc.wait()
     assert not (out / "manifest.json").exists(), "the run finished before it could be killed"
-    run_cli(*args, f"out_dir={out}")
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and any(_alive(p) for p in workers_pids):
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in workers_pids), "pool workers outlived their parent"
+    run_cli(*args, f"workers={workers}", f"out_dir={out}")
     assert tree_digest(out) == tree_digest(tmp_path / "ref")
 
 

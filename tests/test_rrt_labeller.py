@@ -73,6 +73,27 @@ def test_rod_must_turn_to_the_gate() -> None:
     assert lab.in_cage
 
 
+def test_without_straight_exit_the_tree_runs_to_the_ball() -> None:
+    tools = ring(8, 10.0)
+    lab = label_rrt(DISK, tools, max_iterations=2000, range_factor=0.5, straight_exit=False, seed=0)
+    q_true = ring_gate(8, 10.0, 2.0, 1.5)
+    assert q_true - TOL - 0.02 <= lab.q_cl <= q_true + TOL / 4
+
+
+def test_escape_distance_counts_free_radial_exits() -> None:
+    q = query(DISK, ring(8, 10.0))
+    q.segment.eps = 0.0
+    radius = q.ball_radius  # 10 + 2 + 1.5
+    assert q.escape_distance(np.array([radius + 0.1, 0.0, 0.0])) == 0.0
+    # inside the ring, on a gate's bisector (22.5 deg): the radial exit passes the gate
+    gate = np.array([math.cos(math.pi / 8), math.sin(math.pi / 8)])
+    assert q.escape_distance(np.array([*(2.0 * gate), 0.0])) == 0.0
+    # towards a tool disk (0 deg) it is blocked: distance to the ball remains
+    assert q.escape_distance(np.array([2.0, 0.0, 0.0])) == pytest.approx(radius - 2.0)
+    q.segment.eps = 0.5  # the gate (clearance 0.33) closes at this offset
+    assert q.escape_distance(np.array([*(2.0 * gate), 0.0])) == pytest.approx(radius + 0.5 - 2.0)
+
+
 def test_closed_ring_is_complete_cage() -> None:
     tools = ring(12, 12.0)  # neighbouring disks 6.2 apart, object needs 3 + 4 = 7
     assert ring_gate(12, 12.0, 2.0, 1.5) < 0

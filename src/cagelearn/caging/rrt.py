@@ -119,10 +119,10 @@ class PoseClearance:
             self.tool_r + self.reach + eps
         )  # (K, M)
         close = gap < cap
-        near = np.any(close, axis=1)
+        near = close.any(axis=1)
         margin = np.full(len(poses), cap)
-        if np.any(near):
-            tools = np.any(close[near], axis=0)
+        if near.any():
+            tools = close[near].any(axis=0)
             margin[near] = np.minimum(self.exact(poses[near], tools) - eps, cap)
         return margin
 
@@ -154,14 +154,14 @@ class CertifiedSegment:
         length = self.displacement(delta)
         n = max(1, math.ceil(length / self.step))
         h = length / n
-        s = np.linspace(0.0, 1.0, n + 1)
+        s = np.arange(n + 1) / n
         margin = self.geometry.capped_margin(_interpolate(start, delta, s), self.eps, max(h, 1e-12))
-        if np.any(margin <= 0):
+        if (margin <= 0).any():
             return False
         left_s, left_m = s[:-1], margin[:-1]
         right_s, right_m = s[1:], margin[1:]
         open_ = left_m + right_m <= h
-        while np.any(open_):
+        while open_.any():
             if h <= self.resolution:  # free samples h apart: clearance > eps - h / 2 between
                 return True
             left_s, left_m = left_s[open_], left_m[open_]
@@ -169,7 +169,7 @@ class CertifiedSegment:
             mid_s = (left_s + right_s) / 2
             h /= 2
             mid_m = self.geometry.capped_margin(_interpolate(start, delta, mid_s), self.eps, h)
-            if np.any(mid_m <= 0):
+            if (mid_m <= 0).any():
                 return False
             left_s = np.concatenate([left_s, mid_s])
             left_m = np.concatenate([left_m, mid_m])

@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from cagelearn.disks import approximate_by_disks
+from cagelearn.plotting.io import save_figure
 from cagelearn.plotting.scene import draw_scene
 from cagelearn.sampling import sample_configurations
 from cagelearn.shapes import generate_library
@@ -44,11 +45,7 @@ def make_gallery(out: Path, n_objects: int = 64, seed: int = 0, per_row: int = 4
             draw_scene(ax, approx.disks, cfg.tool_disks(0, kinds), title=f"PC-{mode}")
         for ax in panels:
             ax.axis("on")
-    fig.tight_layout(pad=0.3)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out, dpi=90, pad=0.3)
 
 
 def main() -> None:

@@ -1,0 +1,24 @@
+# python train.py [data=pc_band|pc_general] [model=multires|singleres] [task=mask|clearance]
+#                 [trainer=cpu|gpu|ddp] [logger=tensorboard|csv|[tensorboard,csv]]
+#                 [experiment=paper_mask|paper_clearance] [debug=fast_dev_run|limit|overfit] [key=value ...]
+# Order matters: later entries override earlier ones (experiment and debug come last).
+defaults:
+  - _self_
+  - data: pc_band
+  - model: multires
+  - task: mask
+  - trainer: cpu
+  - logger: tensorboard
+  - callbacks: default
+  - paths: default
+  - hydra: default
+  - optional experiment: null
+  - optional debug: null
+
+task_name: train          # names the Hydra run directory: outputs/hydra/<task_name>/...
+tags: [dev]               # free-form labels, logged with the config
+seed: 0                   # lightning.seed_everything(seed, workers=True); also the data split seed
+ckpt_path: null           # a checkpoint to resume from exactly (model, optimizer, loops, callbacks)
+train: true               # fit the model
+test: true                # then test the best checkpoint (the last weights if none was saved)
+float32_matmul_precision: high   # torch.set_float32_matmul_precision, applied on CUDA machines only

@@ -1,0 +1,141 @@
+"""Building blocks of the caging networks (paper Fig. 9), small modules with one job each.
+
+Shapes use ``B`` for the batch, ``C`` for channels, ``H x W`` for the feature map. Images are
+the network input of ``docs/conventions.md``: 2 channels (object, tools), 1 px = 1 workspace unit
+at 64 x 64.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+FEATURE_SIZE = 4
+"""Side of the feature map every resolution branch ends at (flattened into the head)."""
+
+
+def channels_at(size: int, width: int) -> int:
+    """Channels of a ``size x size`` feature map: ``width`` at 32 x 32, doubling per halving."""
+    return width * max(1, 32 // size)
+
+
+class ConvStem(nn.Module):
+    """3x3 convolution and ReLU: ``(B, C_in, H, W) -> (B, C_out, H/s, W/s)``.
+
+    No normalisation: the input is pixel coverage in ``[0, 1]``, and BatchNorm over a few
+    channels at 32 x 32 costs more than the rest of a branch on a CPU (docs/models.md).
+
+    Args:
+        in_channels, out_channels: ``C_in``, ``C_out``.
+        stride: ``s`` (1 or 2; ``H`` and ``W`` divisible by ``s``).
+    """
+
+    def __init__(self, in_channels: int, out_channels: int, stride: int = 1):
+        super().__init__()
+        self.conv = nn.Conv2d(in_channels, out_channels, 3, stride, padding=1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return F.relu(self.conv(x), inplace=True)
+
+
+class InceptionBlock(nn.Module):
+    """Parallel stride-2 convolutions of different kernel size, concatenated: a reduction block.
+
+    ``(B, C_in, H, W) -> (B, C_out, H/2, W/2)`` (``H``, ``W`` even). Like Inception's 3x3 and 5x5
+    branches, each branch sees a different neighbourhood of every output pixel; ``C_out`` is split
+    evenly over the branches (the first ones take the remainder). Order: convolutions,
+    concatenation, optional BatchNorm, ReLU. Strided convolutions instead of convolution + max
+    pooling compute 4x fewer outputs and keep sub-pixel detail that clearances need.
+
+    Args:
+        in_channels, out_channels: ``C_in``, ``C_out`` (``C_out >= len(kernel_sizes)``).
+        kernel_sizes: odd kernel sizes, one branch each.
+        norm: BatchNorm over the concatenated branches (the convolutions then have no bias).
+    """
+
+    def __init__(
+        self,
+        in_channels: int,
+        out_channels: int,
+        kernel_sizes: Sequence[int] = (3, 5),
+        norm: bool = True,
+    ):
+        super().__init__()
+        n = len(kernel_sizes)
+        if n == 0 or out_channels < n:
+            raise ValueError(
+                f"out_channels={out_channels} must be at least len(kernel_sizes)={n} (and >= 1)"
+            )
+        if any(k < 1 or k % 2 == 0 for k in kernel_sizes):
+            raise ValueError(f"kernel_sizes must be odd and positive; got {tuple(kernel_sizes)}")
+        split = [out_channels // n + (i < out_channels % n) for i in range(n)]
+        self.branches = nn.ModuleList(
+            nn.Conv2d(in_channels, c, k, stride=2, padding=k // 2, bias=not norm)
+            for c, k in zip(split, kernel_sizes, strict=True)
+        )
+        self.norm = nn.BatchNorm2d(out_channels) if norm else nn.Identity()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        y = torch.cat([branch(x) for branch in self.branches], dim=1)
+        return F.relu(self.norm(y), inplace=True)
+
+
+class ResolutionBranch(nn.Module):
+    """One input resolution of Fig. 9: a stem, then Inception blocks down to 4 x 4, flattened.
+
+    ``(B, 2, r, r) -> (B, out_features)`` with ``out_features = channels_at(4, width) * 16``.
+    The stem has stride 2 for ``r > 16`` (so the 64 branch works from 32 x 32 on, the 32 branch
+    from 16 x 16) and stride 1 for ``r = 16``; each block halves the map. Channels follow
+    :func:`channels_at`, so every branch ends with the same feature size.
+
+    Args:
+        resolution: ``r``, a power of two in ``[8, 64]``.
+        width: channels at 32 x 32 (see :func:`channels_at`).
+        norm: BatchNorm in the Inception blocks.
+    """
+
+    def __init__(self, resolution: int, width: int, norm: bool = True):
+        super().__init__()
+        if resolution not in (8, 16, 32, 64):
+            raise ValueError(f"resolution must be one of 8, 16, 32, 64; got {resolution}")
+        stride = 2 if resolution > 16 else 1
+        size = resolution // stride
+        layers: list[nn.Module] = [ConvStem(2, channels_at(size, width), stride)]
+        while size > FEATURE_SIZE:
+            layers.append(
+                InceptionBlock(channels_at(size, width), channels_at(size // 2, width), norm=norm)
+            )
+            size //= 2
+        self.body = nn.Sequential(*layers)
+        self.resolution = resolution
+        self.out_features = channels_at(FEATURE_SIZE, width) * FEATURE_SIZE**2
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.body(x).flatten(1)
+
+
+class MLPHead(nn.Module):
+    """Fully connected head: ``(B, F) -> (B,)`` raw outputs (Linear, ReLU, Dropout, Linear).
+
+    Args:
+        in_features: ``F``.
+        hidden: units of the hidden layer.
+        dropout: dropout probability after the hidden layer, in ``[0, 1)``.
+    """
+
+    def __init__(self, in_features: int, hidden: int, dropout: float = 0.0):
+        super().__init__()
+        if not 0.0 <= dropout < 1.0:
+            raise ValueError(f"dropout must be in [0, 1); got {dropout}")
+        self.layers = nn.Sequential(
+            nn.Linear(in_features, hidden),
+            nn.ReLU(inplace=True),
+            nn.Dropout(dropout),
+            nn.Linear(hidden, 1),
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.layers(x).squeeze(1)

@@ -1,0 +1,210 @@
+"""``CageLitModule``: CageMaskNN / CageClearanceNN training, evaluation and prediction.
+
+Batches are ``(images (B, 2, 64, 64) float32, targets)`` with ``targets`` a dict holding
+``"in_cage"`` and ``"q_cl"`` ``(B,)`` float32 (see :mod:`cagelearn.data.torch_dataset`).
+
+* task ``"mask"``: ``forward`` gives P(in C_cage) = sigmoid(net). Loss ``"mse"`` is the paper's
+  MSE between that probability and the label; ``"bce"`` is BCE on the logits.
+* task ``"clearance"``: the net regresses ``q_scale * Q_cl`` (the paper's 0.1) with MSE;
+  ``forward`` gives Q_cl in workspace units (the scale undone).
+
+All hyperparameters are plain ``str`` / ``int`` / ``float`` / ``bool``, so checkpoints load with
+``CageLitModule.load_from_checkpoint(path, weights_only=True)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import lightning as L
+import torch
+import torch.nn.functional as F
+from lightning.pytorch.loggers import TensorBoardLogger
+from matplotlib.figure import Figure
+
+from cagelearn.metrics import ClearanceMetrics, MaskMetrics
+from cagelearn.models.nets import ARCHS, DEFAULT_WIDTH, build_net, count_parameters
+from cagelearn.plotting.training import (
+    clearance_scatter_figure,
+    interval_mse_figure,
+    sample_grid_figure,
+    threshold_curves_figure,
+)
+
+TASKS = ("mask", "clearance")
+LOSSES = {"mask": ("mse", "bce"), "clearance": ("mse",)}
+SAMPLE_GRID_SIZE = 16
+"""Inputs of the first evaluation batch shown in the TensorBoard sample grid."""
+
+Batch = tuple[torch.Tensor, dict[str, torch.Tensor]]
+
+
+class CageLitModule(L.LightningModule):
+    """CageMaskNN (``task="mask"``) or CageClearanceNN (``task="clearance"``).
+
+    Args:
+        task: ``"mask"`` or ``"clearance"``.
+        arch: ``"multires"`` (paper Fig. 9) or ``"singleres"`` (the ablation).
+        width: channels at 32 x 32 of the net (:func:`cagelearn.models.blocks.channels_at`).
+        dropout: dropout probability in the net's head.
+        loss: ``"mse"`` or (mask only) ``"bce"``.
+        lr, weight_decay: Adam's learning rate and L2 weight decay.
+        q_scale: factor of the clearance labels (the paper's 0.1); > 0.
+        channels_last: run the net in channels-last memory format (about 2x faster on CPU).
+        compile: ``torch.compile`` the net (``nn.Module.compile``; parameter names unchanged).
+    """
+
+    def __init__(
+        self,
+        task: str = "mask",
+        arch: str = "multires",
+        width: int = DEFAULT_WIDTH,
+        dropout: float = 0.0,
+        loss: str = "mse",
+        lr: float = 1e-3,
+        weight_decay: float = 0.0,
+        q_scale: float = 0.1,
+        channels_last: bool = True,
+        compile: bool = False,
+    ):
+        super().__init__()
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}; choose one of {TASKS}")
+        if arch not in ARCHS:
+            raise ValueError(f"unknown arch {arch!r}; choose one of {tuple(ARCHS)}")
+        if loss not in LOSSES[task]:
+            raise ValueError(f"loss {loss!r} is not available for task {task!r}: {LOSSES[task]}")
+        for name, value in (("lr", lr), ("q_scale", q_scale)):
+            if not value > 0:
+                raise ValueError(f"{name} must be > 0; got {value}")
+        if not weight_decay >= 0:
+            raise ValueError(f"weight_decay must be >= 0; got {weight_decay}")
+        self.save_hyperparameters()
+        self.net = build_net(arch, width=width, dropout=dropout)
+        if channels_last:
+            self.net.to(memory_format=torch.channels_last)
+        if compile:
+            self.net.compile()
+        self.val_metrics = self._new_metrics()
+        self.test_metrics = self._new_metrics()
+        self._samples: dict[str, tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = {}
+
+    def _new_metrics(self) -> MaskMetrics | ClearanceMetrics:
+        if self.hparams.task == "mask":
+            return MaskMetrics()
+        return ClearanceMetrics(q_scale=self.hparams.q_scale)
+
+    # ---- outputs ---------------------------------------------------------------------------
+
+    def raw(self, images: torch.Tensor) -> torch.Tensor:
+        """The net's raw outputs ``(B,)``: logits (mask) or ``q_scale * Q_cl`` (clearance)."""
+        if self.hparams.channels_last:
+            images = images.contiguous(memory_format=torch.channels_last)
+        return self.net(images)
+
+    def output_from_raw(self, raw: torch.Tensor) -> torch.Tensor:
+        """P(in C_cage) (mask) or Q_cl in workspace units (clearance), ``(B,)``."""
+        if self.hparams.task == "mask":
+            return torch.sigmoid(raw)
+        return raw / self.hparams.q_scale
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """P(in C_cage) (mask) or Q_cl in workspace units (clearance) of ``(B, 2, 64, 64)``."""
+        return self.output_from_raw(self.raw(images))
+
+    def label(self, targets: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The label ``(B,)`` in output units: ``in_cage`` (mask) or ``q_cl`` (clearance)."""
+        return targets["in_cage"] if self.hparams.task == "mask" else targets["q_cl"]
+
+    # ---- loss ------------------------------------------------------------------------------
+
+    def loss_from_raw(self, raw: torch.Tensor, targets: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The training loss of raw outputs ``(B,)`` (see the module docstring)."""
+        label = self.label(targets).to(raw.dtype)
+        if self.hparams.task == "clearance":
+            return F.mse_loss(raw, label * self.hparams.q_scale)
+        if self.hparams.loss == "bce":
+            return F.binary_cross_entropy_with_logits(raw, label)
+        return F.mse_loss(torch.sigmoid(raw), label)
+
+    def compute_loss(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(loss, raw outputs (B,))`` of a batch."""
+        images, targets = batch
+        raw = self.raw(images)
+        return self.loss_from_raw(raw, targets), raw
+
+    # ---- Lightning hooks -------------------------------------------------------------------
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        return torch.optim.Adam(
+            self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
+        )
+
+    def on_train_start(self) -> None:
+        self.log("model/params", float(count_parameters(self.net)))
+
+    def training_step(self, batch: Batch, batch_idx: int) -> torch.Tensor:
+        loss, _ = self.compute_loss(batch)
+        self.log("train/loss", loss, on_step=True, on_epoch=True, prog_bar=True,
+                 batch_size=batch[0].shape[0])
+        return loss
+
+    def validation_step(self, batch: Batch, batch_idx: int) -> None:
+        self._evaluation_step(batch, batch_idx, "val")
+
+    def test_step(self, batch: Batch, batch_idx: int) -> None:
+        self._evaluation_step(batch, batch_idx, "test")
+
+    def predict_step(self, batch: Batch | torch.Tensor, batch_idx: int) -> torch.Tensor:
+        images = batch[0] if isinstance(batch, (tuple, list)) else batch
+        return self(images)
+
+    def on_validation_epoch_end(self) -> None:
+        self._end_evaluation_epoch("val")
+
+    def on_test_epoch_end(self) -> None:
+        self._end_evaluation_epoch("test")
+
+    # ---- evaluation ------------------------------------------------------------------------
+
+    def _metrics(self, stage: str) -> MaskMetrics | ClearanceMetrics:
+        return self.val_metrics if stage == "val" else self.test_metrics
+
+    def _evaluation_step(self, batch: Batch, batch_idx: int, stage: str) -> None:
+        images, targets = batch
+        loss, raw = self.compute_loss(batch)
+        self.log(f"{stage}/loss", loss, on_epoch=True, prog_bar=stage == "val",
+                 batch_size=images.shape[0])
+        output, label = self.output_from_raw(raw), self.label(targets)
+        self._metrics(stage).update(output, label)
+        if batch_idx == 0:
+            n = SAMPLE_GRID_SIZE
+            self._samples[stage] = (images[:n].cpu(), output[:n].cpu(), label[:n].cpu())
+
+    def _end_evaluation_epoch(self, stage: str) -> None:
+        metrics = self._metrics(stage)
+        values = metrics.compute()
+        self.log_dict({f"{stage}/{k}": v for k, v in values.items() if math.isfinite(v)})
+        if not self.trainer.sanity_checking:
+            self._log_figures(stage, metrics)
+        metrics.reset()
+        self._samples.pop(stage, None)
+
+    def _log_figures(self, stage: str, metrics: MaskMetrics | ClearanceMetrics) -> None:
+        writers = [lg.experiment for lg in self.loggers if isinstance(lg, TensorBoardLogger)]
+        if not writers:
+            return
+        figures: dict[str, Figure] = {}
+        if isinstance(metrics, MaskMetrics):
+            figures["threshold_curves"] = threshold_curves_figure({stage: metrics.curve()})
+        else:
+            pred, true = metrics.pairs()
+            figures["scatter"] = clearance_scatter_figure(true, pred)
+            figures["interval_mse"] = interval_mse_figure(metrics.interval_errors())
+        if stage in self._samples:
+            images, output, label = self._samples[stage]
+            name = "p" if self.hparams.task == "mask" else "Q_cl"
+            figures["samples"] = sample_grid_figure(images, output, label, value_name=name)
+        for writer in writers:
+            for tag, fig in figures.items():
+                writer.add_figure(f"{stage}/{tag}", fig, global_step=self.global_step)

@@ -1,0 +1,129 @@
+"""The paper's pipeline (Sec. VI-C, Fig. 14): CageMaskNN, then CageClearanceNN where it says cage.
+
+``CagePipeline`` renders a scene (object and tool disk unions, workspace units) into the
+``(2, 64, 64)`` network input, asks the mask network for the probability ``p_cage`` that the
+configuration is in C_cage and, where ``p_cage >= threshold``, the clearance network for Q_cl
+(workspace units); elsewhere ``q_cl = -1``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from os import PathLike
+
+import numpy as np
+import torch
+from numpy.typing import ArrayLike, NDArray
+from torch import nn
+
+from cagelearn.checkpoints import load_model
+from cagelearn.geometry import as_disks
+from cagelearn.render import NETWORK_INPUT_SIZE, render_disks, render_disks_batch
+
+NOT_CAGED: float = -1.0
+"""``q_cl`` reported where the mask network says the configuration is not in C_cage."""
+
+
+@dataclass(frozen=True)
+class PipelineResult:
+    """One configuration: ``p_cage`` in [0, 1] and ``q_cl`` in workspace units (-1: not caged)."""
+
+    p_cage: float
+    q_cl: float
+
+
+class CagePipeline:
+    """Mask network, then clearance network, on rendered scenes (see the module docstring).
+
+    Args:
+        mask_model: maps images ``(B, 2, 64, 64)`` float32 to ``p_cage`` ``(B,)``.
+        clearance_model: maps images ``(B, 2, 64, 64)`` float32 to Q_cl ``(B,)`` (workspace units).
+        threshold: ``p_cage`` at or above which a configuration counts as caged, in (0, 1).
+        device: where the models run.
+    """
+
+    def __init__(
+        self,
+        mask_model: nn.Module,
+        clearance_model: nn.Module,
+        threshold: float = 0.5,
+        device: str | torch.device = "cpu",
+    ) -> None:
+        if not 0 < threshold < 1:
+            raise ValueError(f"threshold must lie strictly between 0 and 1, got {threshold!r}")
+        self.device = torch.device(device)
+        self.mask_model = mask_model.to(self.device).eval()
+        self.clearance_model = clearance_model.to(self.device).eval()
+        self.threshold = float(threshold)
+        self._object_key: bytes | None = None
+        self._object_image: NDArray[np.float32] | None = None
+
+    @classmethod
+    def from_checkpoints(
+        cls,
+        mask: str | PathLike[str],
+        clearance: str | PathLike[str],
+        device: str | torch.device = "cpu",
+        threshold: float = 0.5,
+    ) -> CagePipeline:
+        """The pipeline of a mask-task and a clearance-task CageLitModule checkpoint (loaded with
+        ``weights_only=True``; a file of the wrong kind raises ``ValueError`` naming it)."""
+        return cls(
+            load_model(mask, task="mask", device=device),
+            load_model(clearance, task="clearance", device=device),
+            threshold=threshold,
+            device=device,
+        )
+
+    def object_image(self, object_disks: ArrayLike) -> NDArray[np.float32]:
+        """The object channel ``(64, 64)``; the last object's image is kept and reused."""
+        disks = as_disks(object_disks, "object_disks")
+        key = disks.tobytes()
+        if key != self._object_key:
+            self._object_image = render_disks(disks)
+            self._object_key = key
+        return self._object_image
+
+    def render(
+        self, object_disks: ArrayLike, tool_disks_list: Sequence[ArrayLike]
+    ) -> NDArray[np.float32]:
+        """Network inputs ``(B, 2, 64, 64)`` of one object among ``B`` tool sets ``(M_b, 3)``:
+        the same as stacking ``cagelearn.render.render_scene`` of each scene."""
+        tools = [as_disks(t, f"tool_disks_list[{b}]") for b, t in enumerate(tool_disks_list)]
+        counts = np.array([t.shape[0] for t in tools], dtype=np.int64)
+        padded = np.zeros((len(tools), int(counts.max(initial=1)), 3))
+        for b, t in enumerate(tools):
+            padded[b, : t.shape[0]] = t
+        images = np.empty((len(tools), 2, NETWORK_INPUT_SIZE, NETWORK_INPUT_SIZE), np.float32)
+        images[:, 0] = self.object_image(object_disks)
+        images[:, 1] = render_disks_batch(padded, counts)
+        return images
+
+    def predict(self, images: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``p_cage`` and ``q_cl`` ``(B,)`` of network inputs ``(B, 2, 64, 64)``; the clearance
+        network runs only on the configurations with ``p_cage >= threshold``."""
+        x = torch.as_tensor(np.asarray(images, dtype=np.float32), device=self.device)
+        if x.ndim != 4 or x.shape[1:] != (2, NETWORK_INPUT_SIZE, NETWORK_INPUT_SIZE):
+            raise ValueError(f"images must have shape (B, 2, 64, 64), got {tuple(x.shape)}")
+        with torch.inference_mode():
+            p_cage = self.mask_model(x).double()
+            q_cl = torch.full_like(p_cage, NOT_CAGED)
+            caged = p_cage >= self.threshold
+            if bool(caged.any()):
+                q_cl[caged] = self.clearance_model(x[caged]).double()
+        return p_cage.cpu().numpy(), q_cl.cpu().numpy()
+
+    def evaluate_batch(
+        self, object_disks: ArrayLike, tool_disks_list: Sequence[ArrayLike]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``p_cage`` and ``q_cl`` ``(B,)`` of one object (disks ``(N, 3)``) among ``B`` tool
+        sets (disks ``(M_b, 3)`` each); ``q_cl = -1`` where ``p_cage < threshold``."""
+        if len(tool_disks_list) == 0:
+            raise ValueError("tool_disks_list is empty: at least one tool set is needed")
+        return self.predict(self.render(object_disks, tool_disks_list))
+
+    def evaluate(self, object_disks: ArrayLike, tool_disks: ArrayLike) -> PipelineResult:
+        """The result of one configuration: object disks ``(N, 3)``, tool disks ``(M, 3)``."""
+        p_cage, q_cl = self.evaluate_batch(object_disks, [tool_disks])
+        return PipelineResult(p_cage=float(p_cage[0]), q_cl=float(q_cl[0]))

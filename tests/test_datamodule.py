@@ -1,0 +1,321 @@
+"""CageDataModule and the set compositions behind it (cagelearn.data.composition)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cagelearn.data import (
+    DatasetStore,
+    Manifest,
+    ShardInfo,
+    write_manifest,
+    write_object_table,
+    write_shard,
+)
+from cagelearn.data.composition import (
+    balanced_eval,
+    cage_only,
+    objects_by_split,
+    oversampled_train,
+    subset_objects,
+)
+from cagelearn.data.datamodule import CageDataModule
+from cagelearn.data.torch_dataset import CageDataset
+from cagelearn.datasets import SHIPPED_DATASETS
+
+PC_BAND = SHIPPED_DATASETS["pc_band"]
+
+
+def labels(n_free: int, n_cage: int, seed: int = 0) -> np.ndarray:
+    """An ``in_cage`` column of ``n_free + n_cage`` rows in shuffled order."""
+    return np.random.default_rng(seed).permutation(np.arange(n_free + n_cage) >= n_free)
+
+
+# --- pure compositions ----------------------------------------------------------------------
+
+
+def test_objects_by_split_sorts_and_rejects_unknown_names():
+    split = objects_by_split({5: "val", 2: "train", 9: "train", 1: "test"})
+    assert {k: v.tolist() for k, v in split.items()} == {"train": [2, 9], "val": [5], "test": [1]}
+    with pytest.raises(ValueError, match="unknown split names"):
+        objects_by_split({0: "train", 1: "Train"})
+
+
+def test_subset_objects_is_seeded_sorted_and_nested():
+    pool = np.arange(100, 164)
+    rng = np.random.default_rng
+    subsets = {n: subset_objects(pool, n, rng(3)) for n in (1, 10, 64)}
+    for n, sub in subsets.items():
+        assert sub.size == n and np.all(np.diff(sub) > 0) and np.isin(sub, pool).all()
+    assert set(subsets[1]) <= set(subsets[10]) <= set(subsets[64]) == set(pool)
+    assert np.array_equal(subset_objects(pool, 10, rng(3)), subsets[10])
+    assert not np.array_equal(subset_objects(pool, 10, rng(4)), subsets[10])
+    assert np.array_equal(subset_objects(pool, None, rng(3)), pool)
+    for bad in (0, 65):
+        with pytest.raises(ValueError, match="n_objects"):
+            subset_objects(pool, bad, rng(0))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n_free=st.integers(1, 3000),
+    n_cage=st.integers(1, 300),
+    cage_ratio=st.floats(0.01, 0.6),
+    rotations=st.booleans(),
+    seed=st.integers(0, 2**16),
+)
+def test_oversampled_train_hits_the_ratio_and_cycles_rotations(
+    n_free, n_cage, cage_ratio, rotations, seed
+):
+    in_cage = labels(n_free, n_cage, seed)
+    rows = np.arange(in_cage.size)
+    comp = oversampled_train(in_cage, rows, cage_ratio, rotations, np.random.default_rng(seed))
+    is_cage = in_cage[comp.rows]
+    m = int(is_cage.sum())
+    # every non-cage row exactly once; M = ceil(r / (1 - r) * N) cage items
+    assert np.array_equal(np.sort(comp.rows[~is_cage]), np.flatnonzero(~in_cage))
+    assert m == math.ceil(cage_ratio / (1 - cage_ratio) * n_free)
+    assert abs(m - cage_ratio * len(comp)) <= 1  # realised fraction within one sample
+    # cage items cycle through the cage rows: item j is row perm[j % P] at (j // P) % 4 turns
+    cage_rows, cage_turns = comp.rows[is_cage], comp.rotations[is_cage]
+    p = n_cage
+    j = np.arange(m)
+    assert np.array_equal(cage_rows, cage_rows[j % p])
+    assert np.unique(cage_rows[:p]).size == min(m, p)
+    assert np.array_equal(cage_turns, (j // p) % 4 if rotations else np.zeros(m))
+    if not rotations:
+        assert not comp.rotations.any()
+    again = oversampled_train(in_cage, rows, cage_ratio, rotations, np.random.default_rng(seed))
+    assert np.array_equal(again.rows, comp.rows)
+    assert np.array_equal(again.rotations, comp.rotations)
+
+
+def test_oversampled_train_needs_both_classes_and_a_valid_ratio():
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="0 C_cage"):
+        oversampled_train(np.zeros(10, bool), np.arange(10), 0.1, True, rng)
+    with pytest.raises(ValueError, match="cage_ratio"):
+        oversampled_train(labels(10, 2), np.arange(12), 1.5, True, rng)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n_free=st.integers(0, 500), n_cage=st.integers(1, 100), fraction=st.sampled_from([0.25, 0.5])
+)
+def test_balanced_eval_takes_every_cage_and_samples_the_rest(n_free, n_cage, fraction):
+    in_cage = labels(n_free, n_cage)
+    rows = np.arange(in_cage.size)
+    needed = round(n_cage * (1 - fraction) / fraction)
+    if needed > n_free:
+        with pytest.raises(ValueError, match="cannot make"):
+            balanced_eval(in_cage, rows, fraction, np.random.default_rng(0))
+        return
+    comp = balanced_eval(in_cage, rows, fraction, np.random.default_rng(0))
+    assert np.all(np.diff(comp.rows) > 0) and not comp.rotations.any()  # sorted, unique
+    assert np.isin(np.flatnonzero(in_cage), comp.rows).all()
+    assert in_cage[comp.rows].mean() == pytest.approx(fraction)
+
+
+def test_cage_only_keeps_cages_in_four_turns():
+    in_cage = labels(20, 5)
+    rows = np.arange(25)
+    cages = np.flatnonzero(in_cage)
+    comp = cage_only(in_cage, rows, rotations=True)
+    assert np.array_equal(comp.rows, np.repeat(cages, 4))
+    assert np.array_equal(comp.rotations, np.tile([0, 1, 2, 3], 5))
+    plain = cage_only(in_cage, rows, rotations=False)
+    assert np.array_equal(plain.rows, cages) and not plain.rotations.any()
+    with pytest.raises(ValueError, match="no C_cage"):
+        cage_only(np.zeros(4, bool), np.arange(4), rotations=True)
+
+
+# --- the data module on the shipped pc_band ---------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def store() -> DatasetStore:
+    return DatasetStore.open(PC_BAND)
+
+
+@pytest.fixture(scope="module")
+def mask_dm() -> CageDataModule:
+    dm = CageDataModule(str(PC_BAND), task="mask")
+    dm.setup()
+    return dm
+
+
+def split_of(store: DatasetStore) -> dict[int, str]:
+    return {rec.index: rec.split for rec in store.objects}
+
+
+def test_splits_are_disjoint_by_object(mask_dm, store):
+    split = split_of(store)
+    seen = {}
+    for name, ds in mask_dm.datasets.items():
+        objects = set(np.unique(ds.shard.object_index[ds.rows]).tolist())
+        assert {split[o] for o in objects} == {name}
+        seen[name] = objects
+    assert not (
+        seen["train"] & seen["val"] or seen["train"] & seen["test"] or seen["val"] & seen["test"]
+    )
+    # with n_objects=None every training object takes part
+    summary = mask_dm.summary()
+    assert len(seen["train"]) == summary["train"]["objects"] == 64
+
+
+@pytest.mark.parametrize("cage_ratio", [0.05, 0.1, 0.15, 0.2])
+def test_realised_cage_ratio(cage_ratio):
+    dm = CageDataModule(str(PC_BAND), cage_ratio=cage_ratio)
+    train = dm.summary()["train"]
+    assert train["configurations"] - train["cage_configurations"] == train["size"] - train["cage"]
+    assert abs(train["cage"] - cage_ratio * train["size"]) <= 1
+
+
+def test_n_objects_subset_is_seeded_and_leaves_eval_sets_alone(mask_dm, store):
+    split = split_of(store)
+    a = CageDataModule(str(PC_BAND), n_objects=10, seed=0)
+    b = CageDataModule(str(PC_BAND), n_objects=10, seed=0, cage_ratio=0.2)
+    c = CageDataModule(str(PC_BAND), n_objects=10, seed=1)
+    for dm in (a, b, c):
+        dm.setup()
+    objects = {
+        name: np.unique(dm.datasets["train"].shard.object_index[dm.datasets["train"].rows])
+        for name, dm in {"a": a, "b": b, "c": c}.items()
+    }
+    assert objects["a"].size == 10 and {split[o] for o in objects["a"].tolist()} == {"train"}
+    assert np.array_equal(objects["a"], objects["b"])  # the ratio does not move the subset
+    assert not np.array_equal(objects["a"], objects["c"])
+    assert a.summary()["train"]["objects"] == 10
+    for name in ("val", "test"):
+        assert np.array_equal(a.datasets[name].rows, mask_dm.datasets[name].rows)
+
+
+def test_rotated_copies_are_exact_rot90(mask_dm, store):
+    train = mask_dm.datasets["train"]
+    in_cage = train.shard.labels.in_cage[train.rows]
+    # the copies of one cage row cycle 0, 1, 2, 3, 0, ... quarter turns
+    row = train.rows[in_cage][0]
+    turns = train.rotations[train.rows == row]
+    assert np.array_equal(turns, np.arange(turns.size) % 4) and turns.size >= 4
+    items = [int(np.flatnonzero((train.rows == row) & (train.rotations == k))[0]) for k in range(4)]
+    items += [int(np.flatnonzero(~in_cage & (train.rotations == k))[0]) for k in (1, 2, 3)]
+    plain = CageDataset(
+        store.object_disks(), train.shard, store.tool_kinds, rows=train.rows[items]
+    ).images(np.arange(len(items)))
+    turned = train.images(items)
+    for b, item in enumerate(items):
+        k = int(train.rotations[item])
+        assert np.array_equal(turned[b], np.rot90(plain[b], k, axes=(1, 2)))
+        assert k == 0 or not np.array_equal(turned[b], plain[b])
+
+
+def test_eval_sets_are_half_cage(mask_dm):
+    summary = mask_dm.summary()
+    for name in ("val", "test"):
+        ds = mask_dm.datasets[name]
+        assert summary[name]["cage_fraction"] == 0.5
+        assert summary[name]["cage"] == summary[name]["cage_configurations"]
+        assert np.unique(ds.rows).size == len(ds) and not ds.rotations.any()
+
+
+def test_clearance_sets_hold_only_cages():
+    dm = CageDataModule(str(PC_BAND), task="clearance")
+    summary = dm.summary()
+    for name, ds in dm.datasets.items():
+        assert ds.shard.labels.in_cage[ds.rows].all()
+        copies = 4 if name == "train" else 1
+        assert len(ds) == copies * summary[name]["cage_configurations"]
+    assert np.array_equal(np.bincount(dm.datasets["train"].rotations), [617] * 4)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"batch_size": -1}, "batch_size"),
+        ({"cage_ratio": 1.5}, "cage_ratio"),
+        ({"cage_ratio": 0.0}, "cage_ratio"),
+        ({"eval_cage_fraction": 1.0}, "eval_cage_fraction"),
+        ({"n_objects": 0}, "n_objects"),
+        ({"num_workers": -1}, "num_workers"),
+        ({"seed": -3}, "seed"),
+        ({"task": "grasp"}, "task"),
+    ],
+)
+def test_bad_arguments_name_the_parameter(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        CageDataModule(str(PC_BAND), **kwargs)
+
+
+def test_too_many_objects_names_root_and_split():
+    dm = CageDataModule(str(PC_BAND), n_objects=65)
+    with pytest.raises(ValueError, match=r"pc_band: split 'train'.*n_objects"):
+        dm.setup()
+
+
+def test_split_without_cages_names_root_and_split(tmp_path, store):
+    shard = store.load_all()
+    val = np.isin(shard.object_index, [r.index for r in store.objects if r.split == "val"])
+    keep = shard.subset(np.flatnonzero(~(val & shard.labels.in_cage)))
+    root = write_copy(tmp_path / "no_val_cages", store, keep)
+    with pytest.raises(ValueError, match=r"no_val_cages: split 'val'.*0 C_cage"):
+        CageDataModule(str(root)).setup()
+
+
+def write_copy(root: Path, store: DatasetStore, shard) -> Path:
+    """A dataset at ``root`` with the objects and tool kinds of ``store`` and rows ``shard``."""
+    (root / "shards").mkdir(parents=True)
+    objects_sha = write_object_table(root / "objects.parquet", store.objects)
+    shard_sha = write_shard(root / "shards" / "s.parquet", shard)
+    manifest = store.manifest
+    write_manifest(
+        root,
+        Manifest(
+            format_version=manifest.format_version,
+            name="copy",
+            params={},
+            tool_kinds=manifest.tool_kinds,
+            objects_file="objects.parquet",
+            objects_sha256=objects_sha,
+            shards=[ShardInfo("shards/s.parquet", len(shard), shard_sha)],
+        ),
+    )
+    return root
+
+
+def test_loader_batches_match_the_contract(mask_dm):
+    images, targets = next(iter(mask_dm.train_dataloader()))
+    assert images.shape == (100, 2, 64, 64) and images.dtype == torch.float32
+    assert set(targets) == {"in_cage", "q_cl", "eps_col", "object_index"}
+    for name in ("in_cage", "q_cl", "eps_col"):
+        assert targets[name].shape == (100,) and targets[name].dtype == torch.float32
+    assert targets["object_index"].dtype == torch.int64
+    assert images.min() >= 0.0 and images.max() <= 1.0
+
+
+def test_train_shuffle_is_seeded_and_eval_keeps_order(mask_dm):
+    def first(loader):
+        return next(iter(loader))[1]["object_index"]
+
+    assert torch.equal(first(mask_dm.train_dataloader()), first(mask_dm.train_dataloader()))
+    other = CageDataModule(str(PC_BAND), seed=1)
+    other.setup()
+    assert not torch.equal(first(mask_dm.train_dataloader()), first(other.train_dataloader()))
+    val = mask_dm.datasets["val"]
+    expected = val.shard.object_index[val.rows[:100]].astype(np.int64)
+    assert np.array_equal(first(mask_dm.val_dataloader()).numpy(), expected)
+
+
+def test_worker_loader_gives_the_same_batches():
+    serial = CageDataModule(str(PC_BAND), task="clearance", batch_size=50)
+    workers = CageDataModule(str(PC_BAND), task="clearance", batch_size=50, num_workers=1)
+    loader = workers.train_dataloader()
+    assert loader.persistent_workers
+    for (xa, ya), (xb, yb) in zip(serial.train_dataloader(), loader, strict=True):
+        assert torch.equal(xa, xb) and torch.equal(ya["q_cl"], yb["q_cl"])

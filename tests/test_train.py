@@ -1,0 +1,194 @@
+"""train.py end to end: real Hydra composition of conf/train.yaml with tiny overrides.
+
+Most runs call ``train.train`` in-process on a config composed like ``python train.py`` would
+(``hydra.compose``); bad overrides and DDP run the real command in a subprocess.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf, open_dict
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "conf"
+MASK_TEST_KEYS = {"test/auroc", "test/ap", "test/f1", "test/acc", "test/mse"}
+CLEARANCE_TEST_KEYS = {"test/mse", "test/mae"}
+TINY = ["data.n_objects=4", "data.batch_size=32", "model.width=8"]
+
+
+def load_train_module():
+    """``train.py`` (at the repository root, not a package) as a module."""
+    spec = importlib.util.spec_from_file_location("train", ROOT / "train.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+train_module = load_train_module()
+
+
+def compose_train(output_dir: Path, *overrides: str) -> DictConfig:
+    """The task config that ``python train.py OVERRIDES`` would run, writing to ``output_dir``."""
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose(
+            "train",
+            overrides=[*overrides, f"paths.output_dir={output_dir}"],
+            return_hydra_config=True,
+        )
+    HydraConfig.instance().set_config(cfg)
+    task_cfg = cfg.copy()
+    with open_dict(task_cfg):
+        del task_cfg["hydra"]
+    return task_cfg
+
+
+def run_train(tmp_path: Path, *overrides: str) -> dict:
+    """Run train.train in-process; return its metrics (also checked against metrics.json)."""
+    metrics = train_module.train(compose_train(tmp_path, *overrides))
+    assert json.loads((tmp_path / "metrics.json").read_text()) == metrics
+    return metrics
+
+
+def scalar_steps(run_dir: Path, tag: str) -> list[int]:
+    """Steps at which ``tag`` was logged in the run's TensorBoard event files."""
+    events = EventAccumulator(str(run_dir / "tensorboard"))
+    events.Reload()
+    assert tag in events.Tags()["scalars"], events.Tags()["scalars"]
+    return [event.step for event in events.Scalars(tag)]
+
+
+def run_command(cwd: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``python train.py ARGS`` in a subprocess, run from the repository root."""
+    env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
+    return subprocess.run(
+        [sys.executable, str(ROOT / "train.py"), *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+# --- composition ----------------------------------------------------------------------------
+
+
+def test_default_config_trains_the_mask_task_on_shipped_pc_band(tmp_path):
+    cfg = compose_train(tmp_path)
+    assert cfg.data._target_ == "cagelearn.data.datamodule.CageDataModule"
+    assert Path(cfg.data.root) == ROOT / "data" / "pc_band"
+    assert cfg.data.batch_size == 100 and cfg.data.task == cfg.model.task == "mask"
+    assert cfg.model._target_ == "cagelearn.models.lit.CageLitModule"
+    assert cfg.model.arch == "multires" and cfg.trainer.accelerator == "cpu"
+    assert cfg.callbacks.model_checkpoint.monitor == cfg.callbacks.early_stopping.monitor
+    assert cfg.callbacks.model_checkpoint.monitor == "val/auroc"
+    assert cfg.callbacks.model_checkpoint.mode == "max"
+    assert cfg.logger.tensorboard.log_graph is False and cfg.ckpt_path is None
+
+
+@pytest.mark.parametrize(
+    ("overrides", "expected"),
+    [
+        (["task=clearance"], {"data.task": "clearance", "model.task": "clearance",
+                              "callbacks.model_checkpoint.monitor": "val/mse",
+                              "callbacks.early_stopping.mode": "min"}),
+        (["data=pc_general", "model=singleres"], {"model.arch": "singleres",
+                                                  "data.batch_size": 100}),
+        (["trainer=gpu"], {"trainer.accelerator": "gpu", "trainer.precision": "16-mixed"}),
+        (["trainer=ddp"], {"trainer.strategy.process_group_backend": "gloo",
+                           "trainer.devices": 2}),
+        (["experiment=paper_mask"], {"trainer.max_steps": 250000, "data.cage_ratio": 0.1,
+                                     "task.name": "mask"}),
+        (["experiment=paper_clearance"], {"task.name": "clearance", "model.q_scale": 0.1}),
+        (["debug=overfit"], {"trainer.overfit_batches": 3, "callbacks.early_stopping": None}),
+    ],
+)
+def test_groups_compose(tmp_path, overrides, expected):
+    cfg = compose_train(tmp_path, *overrides)
+    for key, value in expected.items():
+        assert OmegaConf.select(cfg, key) == value, key
+    if "data=pc_general" in overrides:
+        assert Path(cfg.data.root) == ROOT / "data" / "pc_general"
+
+
+# --- runs -----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("task", "arch", "keys"),
+    [("mask", "multires", MASK_TEST_KEYS), ("clearance", "singleres", CLEARANCE_TEST_KEYS)],
+)
+def test_fast_dev_run_writes_test_metrics(tmp_path, task, arch, keys):
+    metrics = run_train(tmp_path, "debug=fast_dev_run", f"task={task}", f"model={arch}", *TINY)
+    assert keys <= set(metrics)
+    assert metrics["monitor"] == ("val/auroc" if task == "mask" else "val/mse")
+    assert metrics["global_step"] == 1
+
+
+def test_limited_run_logs_to_tensorboard_and_resumes_exactly(tmp_path):
+    first, second = tmp_path / "first", tmp_path / "second"
+    metrics = run_train(first, "debug=limit", "model=singleres", *TINY)
+    assert MASK_TEST_KEYS <= set(metrics)
+    assert metrics["global_step"] == 3
+    best = Path(metrics["best_model_path"])
+    assert best.is_file() and best.parent == first / "checkpoints"
+    assert metrics["best/val/auroc"] is not None
+    assert scalar_steps(first, "train/loss") == [0, 1, 2]
+    assert scalar_steps(first, "val/auroc") and scalar_steps(first, "test/auroc")
+    assert (first / "tensorboard" / "hparams.yaml").is_file()
+
+    last = first / "checkpoints" / "last.ckpt"
+    resumed = run_train(
+        second, "debug=limit", "model=singleres", *TINY, f"ckpt_path={last}",
+        "trainer.max_epochs=2",
+    )
+    assert resumed["global_step"] == 6
+    assert scalar_steps(second, "train/loss") == [3, 4, 5]  # continues, not from step 0
+
+
+def test_resume_rejects_a_checkpoint_of_the_other_task(tmp_path):
+    metrics = run_train(tmp_path / "mask", "debug=limit", "model=singleres", *TINY)
+    with pytest.raises(ValueError, match="expected 'clearance'"):
+        train_module.train(
+            compose_train(tmp_path / "clearance", "task=clearance", "model=singleres", *TINY,
+                          f"ckpt_path={metrics['best_model_path']}")
+        )
+
+
+# --- the command line -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("model=resnet", "Could not find 'model/resnet'"),
+        ("data.batch_size=-5", "batch_size must be an integer >= 1, got -5"),
+        ("data.cage_ratio=1.5", "cage_ratio must lie strictly between 0 and 1, got 1.5"),
+    ],
+)
+def test_bad_override_fails_before_training(tmp_path, override, message):
+    result = run_command(ROOT, override, f"hydra.run.dir={tmp_path}")
+    assert result.returncode != 0
+    assert message in result.stderr
+    assert not (tmp_path / "checkpoints").exists() and not (tmp_path / "metrics.json").exists()
+
+
+def test_ddp_on_two_cpu_processes(tmp_path):
+    result = run_command(
+        ROOT, "trainer=ddp", "debug=limit", *TINY, f"hydra.run.dir={tmp_path}", timeout=600
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert MASK_TEST_KEYS <= set(metrics) and metrics["global_step"] == 3
+    assert (tmp_path / "train_ddp_process_1.log").is_file()  # the second process ran here
+    assert (tmp_path / ".hydra" / "config.yaml").is_file()

@@ -1,0 +1,124 @@
+"""Train CageMaskNN / CageClearanceNN: ``python train.py [group=option ...] [key=value ...]``.
+
+Composes ``conf/train.yaml`` (groups data, model, task, trainer, logger, callbacks, paths, hydra,
+experiment, debug; see docs/training.md), seeds everything, builds the DataModule, the
+LightningModule, callbacks, loggers and Trainer from their ``_target_``, fits (resuming exactly
+from ``ckpt_path`` if given), tests the best checkpoint and writes ``metrics.json`` beside the
+resolved config (``.hydra/config.yaml``) in the run directory. Returns the best value of the
+monitored metric (``task.monitor``) for Hydra sweepers.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("PROJECT_ROOT", str(Path(__file__).resolve().parent))
+
+import hydra
+import lightning
+import torch
+from hydra.utils import instantiate
+from lightning.pytorch.loggers import Logger, TensorBoardLogger
+from omegaconf import DictConfig, OmegaConf
+
+from cagelearn.checkpoints import read_checkpoint
+
+log = logging.getLogger(__name__)
+
+METRICS_FILE = "metrics.json"
+
+
+def instantiate_all(cfg: DictConfig | None) -> list[Any]:
+    """Instantiate every ``_target_`` entry of a group of named objects (callbacks, loggers);
+    entries set to null are skipped."""
+    if cfg is None:
+        return []
+    return [instantiate(node) for node in cfg.values() if node is not None and "_target_" in node]
+
+
+def log_run_info(loggers: list[Logger], cfg: DictConfig, data_summary: dict[str, Any]) -> None:
+    """Send the resolved config and the DataModule summary to every logger (rank zero only)."""
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    for logger in loggers:
+        logger.log_hyperparams({"config": resolved, "data_summary": data_summary})
+        if isinstance(logger, TensorBoardLogger):  # its experiment is a no-op off rank zero
+            logger.experiment.add_text("config", f"```yaml\n{OmegaConf.to_yaml(resolved)}\n```")
+
+
+def write_metrics(path: Path, metrics: dict[str, Any]) -> None:
+    """Write ``metrics`` as sorted, indented JSON to ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
+
+
+def train(cfg: DictConfig) -> dict[str, Any]:
+    """Run the job described by ``cfg`` (the composed ``conf/train.yaml``); return its metrics.
+
+    The returned dict (also written to ``<paths.output_dir>/metrics.json`` by rank zero) holds the
+    ``test/...`` metrics, ``monitor`` (the name of the monitored metric), ``best/<monitor>``
+    (its best validation value), ``best_model_path`` and ``global_step``.
+    """
+    lightning.seed_everything(cfg.seed, workers=True)
+    if torch.cuda.is_available():
+        torch.set_float32_matmul_precision(cfg.float32_matmul_precision)
+    datamodule = instantiate(cfg.data)  # validates its arguments first: bad values fail here
+    if cfg.ckpt_path is not None:
+        read_checkpoint(cfg.ckpt_path, task=cfg.task.name)  # fail fast on a bad file
+    model = instantiate(cfg.model)
+    callbacks = instantiate_all(cfg.get("callbacks"))
+    loggers = instantiate_all(cfg.get("logger"))
+    trainer: lightning.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers)
+
+    data_summary = datamodule.summary()  # sets the DataModule up (once)
+    log.info("data: %s", json.dumps(data_summary, sort_keys=True))
+    log_run_info(trainer.loggers, cfg, data_summary)
+    checkpoint = trainer.checkpoint_callback
+    best_score = None
+    if cfg.train:
+        trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
+        best_score = checkpoint.best_model_score if checkpoint is not None else None
+        if best_score is None:  # no checkpointing (e.g. fast_dev_run): the last value
+            best_score = trainer.callback_metrics.get(cfg.task.monitor)
+    best_path = checkpoint.best_model_path if checkpoint is not None else ""
+    if cfg.test:
+        if not cfg.train:
+            test_ckpt = cfg.ckpt_path
+        elif best_path:
+            test_ckpt = "best"
+        else:
+            log.warning("no best checkpoint was saved: testing the current weights")
+            test_ckpt = None
+        trainer.test(model, datamodule=datamodule, ckpt_path=test_ckpt, weights_only=True)
+
+    monitor = cfg.task.monitor
+    metrics: dict[str, Any] = {
+        name: float(value)
+        for name, value in trainer.callback_metrics.items()
+        if name.startswith("test/")
+    }
+    metrics.update(
+        {
+            "monitor": monitor,
+            f"best/{monitor}": None if best_score is None else float(best_score),
+            "best_model_path": best_path,
+            "global_step": trainer.global_step,
+        }
+    )
+    if trainer.is_global_zero:
+        write_metrics(Path(cfg.paths.output_dir) / METRICS_FILE, metrics)
+        log.info("metrics: %s", json.dumps(metrics, sort_keys=True))
+    return metrics
+
+
+@hydra.main(version_base="1.3", config_path="conf", config_name="train")
+def main(cfg: DictConfig) -> float | None:
+    """Hydra entry point; returns the best value of ``task.monitor`` (for sweepers)."""
+    return train(cfg)[f"best/{cfg.task.monitor}"]
+
+
+if __name__ == "__main__":
+    main()

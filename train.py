@@ -4,7 +4,7 @@ Composes ``conf/train.yaml`` (groups data, model, task, trainer, logger, callbac
 experiment, debug; see docs/training.md), seeds everything, builds the DataModule, the
 LightningModule, callbacks, loggers and Trainer from their ``_target_``, fits (resuming exactly
 from ``ckpt_path`` if given), tests the best checkpoint and writes ``metrics.json`` beside the
-resolved config (``.hydra/config.yaml``) in the run directory. Returns the best value of the
+run's config (``.hydra/config.yaml``) in the run directory. Returns the best value of the
 monitored metric (``task.monitor``) for Hydra sweepers.
 """
 
@@ -63,6 +63,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     (its best validation value), ``best_model_path`` and ``global_step``.
     """
     lightning.seed_everything(cfg.seed, workers=True)
+    if cfg.num_threads is not None:
+        torch.set_num_threads(cfg.num_threads)
     if torch.cuda.is_available():
         torch.set_float32_matmul_precision(cfg.float32_matmul_precision)
     datamodule = instantiate(cfg.data)  # validates its arguments first: bad values fail here

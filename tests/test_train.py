@@ -130,20 +130,32 @@ def test_groups_compose(tmp_path, overrides, expected):
 )
 def test_fast_dev_run_writes_test_metrics(tmp_path, task, arch, keys):
     metrics = run_train(tmp_path, "debug=fast_dev_run", f"task={task}", f"model={arch}", *TINY)
-    assert keys <= set(metrics)
+    assert set(metrics) >= keys
     assert metrics["monitor"] == ("val/auroc" if task == "mask" else "val/mse")
     assert metrics["global_step"] == 1
+    bounded = ("test/auroc", "test/ap", "test/f1", "test/acc", "test/mse") if task == "mask" else ()
+    assert all(0 <= metrics[k] <= 1 for k in bounded)
+    assert all(metrics[k] >= 0 for k in keys)
+
+
+def test_same_seed_gives_the_same_run(tmp_path):
+    runs = [run_train(tmp_path / name, "debug=limit", "model=singleres", *TINY) for name in "ab"]
+    for run in runs:
+        run.pop("best_model_path")
+    assert runs[0] == runs[1]
+    other = run_train(tmp_path / "c", "debug=limit", "model=singleres", *TINY, "seed=1")
+    assert other["test/mse"] != runs[0]["test/mse"]
 
 
 def test_limited_run_logs_to_tensorboard_and_resumes_exactly(tmp_path):
     first, second = tmp_path / "first", tmp_path / "second"
     metrics = run_train(first, "debug=limit", "model=singleres", *TINY)
-    assert MASK_TEST_KEYS <= set(metrics)
+    assert set(metrics) >= MASK_TEST_KEYS
     assert metrics["global_step"] == 3
     best = Path(metrics["best_model_path"])
     assert best.is_file() and best.parent == first / "checkpoints"
     assert metrics["best/val/auroc"] is not None
-    assert scalar_steps(first, "train/loss") == [0, 1, 2]
+    assert scalar_steps(first, "train/loss_step") == [0, 1, 2]
     assert scalar_steps(first, "val/auroc") and scalar_steps(first, "test/auroc")
     assert (first / "tensorboard" / "hparams.yaml").is_file()
 
@@ -153,7 +165,7 @@ def test_limited_run_logs_to_tensorboard_and_resumes_exactly(tmp_path):
         "trainer.max_epochs=2",
     )
     assert resumed["global_step"] == 6
-    assert scalar_steps(second, "train/loss") == [3, 4, 5]  # continues, not from step 0
+    assert scalar_steps(second, "train/loss_step") == [3, 4, 5]  # continues, not from step 0
 
 
 def test_resume_rejects_a_checkpoint_of_the_other_task(tmp_path):
@@ -189,6 +201,6 @@ def test_ddp_on_two_cpu_processes(tmp_path):
     )
     assert result.returncode == 0, result.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert MASK_TEST_KEYS <= set(metrics) and metrics["global_step"] == 3
+    assert set(metrics) >= MASK_TEST_KEYS and metrics["global_step"] == 3
     assert (tmp_path / "train_ddp_process_1.log").is_file()  # the second process ran here
     assert (tmp_path / ".hydra" / "config.yaml").is_file()

@@ -6,6 +6,6 @@ defaults:
 
 accelerator: cpu
 devices: 1
-max_epochs: 3
-limit_train_batches: 50   # batches per epoch (of ~700 in the shipped PC-band mask training set)
+max_epochs: 4
+limit_train_batches: 100  # batches per epoch (of ~700 in the shipped PC-band mask training set)
 deterministic: true

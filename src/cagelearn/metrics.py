@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from numpy.typing import NDArray
 from torch import nn
 from torchmetrics import MeanAbsoluteError, MeanSquaredError, Metric, MetricCollection
@@ -75,7 +76,8 @@ def _check_same_shape(preds: torch.Tensor, target: torch.Tensor) -> None:
 class ThresholdCurves(Metric):
     """Confusion counts at ``n_thresholds`` evenly spaced thresholds in ``[0, 1]``.
 
-    ``update(probs (B,), target (B,) in {0, 1})``; ``compute()`` gives a :class:`ThresholdCurve`.
+    ``update(probs (B,), target (B,) in {0, 1})``; a prediction is positive when
+    ``prob > threshold``.
     F1 is 0 where it is undefined (no positive label and no positive prediction).
     """
 
@@ -99,13 +101,13 @@ class ThresholdCurves(Metric):
         self.fn += (~predicted & actual).sum(1)
         self.tn += (~predicted & ~actual).sum(1)
 
-    def compute(self) -> ThresholdCurve:
-        tp, fp, fn, tn = (s.double().cpu().numpy() for s in (self.tp, self.fp, self.fn, self.tn))
+    def compute(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(f1 (T,), accuracy (T,))`` float64 at thresholds ``linspace(0, 1, T)``."""
+        tp, fp, fn, tn = (s.double() for s in (self.tp, self.fp, self.fn, self.tn))
         denominator = 2 * tp + fp + fn
-        f1 = np.divide(2 * tp, denominator, out=np.zeros_like(tp), where=denominator > 0)
-        total = tp + fp + fn + tn
-        accuracy = np.divide(tp + tn, total, out=np.zeros_like(tp), where=total > 0)
-        return ThresholdCurve(np.linspace(0.0, 1.0, self.n_thresholds), f1, accuracy)
+        f1 = torch.where(denominator > 0, 2 * tp / denominator.clamp(min=1), 0.0)
+        accuracy = (tp + tn) / (tp + fp + fn + tn).clamp(min=1)
+        return f1, accuracy
 
 
 class IntervalMSE(Metric):
@@ -134,9 +136,9 @@ class IntervalMSE(Metric):
         if bool((target < edges[0]).any()):
             raise ValueError(f"target values below the first edge {self.edges[0]}")
         index = (torch.bucketize(target, edges, right=True) - 1).clamp(max=len(self.edges) - 2)
-        error = (preds.double() - target.double()) ** 2
-        self.sse.index_add_(0, index, error)
-        self.count += torch.bincount(index, minlength=len(self.edges) - 1)
+        member = F.one_hot(index, len(self.edges) - 1).double()  # (B, K), deterministic sums
+        self.sse += member.T @ (preds.double() - target.double()) ** 2
+        self.count += member.sum(0).long()
 
     def compute(self) -> tuple[torch.Tensor, torch.Tensor]:
         mse = torch.where(self.count > 0, self.sse / self.count.clamp(min=1), torch.nan)
@@ -181,7 +183,9 @@ class MaskMetrics(nn.Module):
 
     def curve(self) -> ThresholdCurve:
         """F1 and accuracy over the thresholds (paper Fig. 10)."""
-        return self.curves.compute()
+        f1, accuracy = self.curves.compute()
+        thresholds = np.linspace(0.0, 1.0, self.curves.n_thresholds)
+        return ThresholdCurve(thresholds, f1.cpu().numpy(), accuracy.cpu().numpy())
 
     def reset(self) -> None:
         self.scores.reset()

@@ -77,12 +77,14 @@ class CagePipeline:
         )
 
     def object_image(self, object_disks: ArrayLike) -> NDArray[np.float32]:
-        """The object channel ``(64, 64)``; the last object's image is kept and reused."""
+        """The object channel ``(64, 64)`` (read-only); the last object's image is kept and
+        reused."""
         disks = as_disks(object_disks, "object_disks")
         key = disks.tobytes()
         if key != self._object_key:
-            self._object_image = render_disks(disks)
-            self._object_key = key
+            image = render_disks(disks)
+            image.flags.writeable = False  # shared by every later call for this object
+            self._object_image, self._object_key = image, key
         return self._object_image
 
     def render(

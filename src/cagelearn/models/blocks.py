@@ -7,8 +7,6 @@ at 64 x 64.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -18,8 +16,9 @@ FEATURE_SIZE = 4
 
 
 def channels_at(size: int, width: int) -> int:
-    """Channels of a ``size x size`` feature map: ``width`` at 32 x 32, doubling per halving."""
-    return width * max(1, 32 // size)
+    """Channels of a ``size x size`` feature map: ``width`` at 32 x 32, doubling per halving down
+    to ``4 * width`` at 8 x 8, constant below."""
+    return width * min(4, max(1, 32 // size))
 
 
 class ConvStem(nn.Module):
@@ -42,44 +41,35 @@ class ConvStem(nn.Module):
 
 
 class InceptionBlock(nn.Module):
-    """Parallel stride-2 convolutions of different kernel size, concatenated: a reduction block.
+    """Two parallel branches that halve the map, concatenated: an Inception reduction block.
 
-    ``(B, C_in, H, W) -> (B, C_out, H/2, W/2)`` (``H``, ``W`` even). Like Inception's 3x3 and 5x5
-    branches, each branch sees a different neighbourhood of every output pixel; ``C_out`` is split
-    evenly over the branches (the first ones take the remainder). Order: convolutions,
-    concatenation, optional BatchNorm, ReLU. Strided convolutions instead of convolution + max
-    pooling compute 4x fewer outputs and keep sub-pixel detail that clearances need.
+    ``(B, C_in, H, W) -> (B, C_out, H/2, W/2)`` (``H``, ``W`` even). Branch ``conv``: a 3x3
+    stride-2 convolution (sees 3 x 3 input pixels per output pixel). Branch ``pool``: 2x2 average
+    pooling, then a 3x3 convolution (sees 6 x 6 input pixels, smoothed). ``C_out`` is split
+    evenly (``conv`` takes the odd channel). Then optional BatchNorm over the concatenation and
+    ReLU. Both branches compute at the output resolution: 4x fewer multiply-adds than
+    convolving first and pooling after, and the strided convolution keeps the sub-pixel detail
+    that clearances depend on.
 
     Args:
-        in_channels, out_channels: ``C_in``, ``C_out`` (``C_out >= len(kernel_sizes)``).
-        kernel_sizes: odd kernel sizes, one branch each.
-        norm: BatchNorm over the concatenated branches (the convolutions then have no bias).
+        in_channels, out_channels: ``C_in``, ``C_out >= 2``.
+        norm: BatchNorm after the concatenation (the convolutions then have no bias).
     """
 
-    def __init__(
-        self,
-        in_channels: int,
-        out_channels: int,
-        kernel_sizes: Sequence[int] = (3, 5),
-        norm: bool = True,
-    ):
+    def __init__(self, in_channels: int, out_channels: int, norm: bool = True):
         super().__init__()
-        n = len(kernel_sizes)
-        if n == 0 or out_channels < n:
-            raise ValueError(
-                f"out_channels={out_channels} must be at least len(kernel_sizes)={n} (and >= 1)"
-            )
-        if any(k < 1 or k % 2 == 0 for k in kernel_sizes):
-            raise ValueError(f"kernel_sizes must be odd and positive; got {tuple(kernel_sizes)}")
-        split = [out_channels // n + (i < out_channels % n) for i in range(n)]
-        self.branches = nn.ModuleList(
-            nn.Conv2d(in_channels, c, k, stride=2, padding=k // 2, bias=not norm)
-            for c, k in zip(split, kernel_sizes, strict=True)
+        if out_channels < 2:
+            raise ValueError(f"out_channels must be >= 2 (one per branch); got {out_channels}")
+        pooled = out_channels // 2
+        self.conv = nn.Conv2d(in_channels, out_channels - pooled, 3, stride=2, padding=1,
+                              bias=not norm)
+        self.pool = nn.Sequential(
+            nn.AvgPool2d(2), nn.Conv2d(in_channels, pooled, 3, padding=1, bias=not norm)
         )
         self.norm = nn.BatchNorm2d(out_channels) if norm else nn.Identity()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y = torch.cat([branch(x) for branch in self.branches], dim=1)
+        y = torch.cat([self.conv(x), self.pool(x)], dim=1)
         return F.relu(self.norm(y), inplace=True)
 
 
@@ -118,7 +108,11 @@ class ResolutionBranch(nn.Module):
 
 
 class MLPHead(nn.Module):
-    """Fully connected head: ``(B, F) -> (B,)`` raw outputs (Linear, ReLU, Dropout, Linear).
+    """Fully connected head: ``(B, F) -> (B,)`` raw outputs.
+
+    LayerNorm, Linear, ReLU, Dropout, Linear. The LayerNorm centres the (non-negative, post-ReLU)
+    features: without it, Adam's first steps move every hidden unit's pre-activation by about
+    ``lr * F * mean feature`` in one direction, and the hidden ReLUs can all die at once.
 
     Args:
         in_features: ``F``.
@@ -131,6 +125,7 @@ class MLPHead(nn.Module):
         if not 0.0 <= dropout < 1.0:
             raise ValueError(f"dropout must be in [0, 1); got {dropout}")
         self.layers = nn.Sequential(
+            nn.LayerNorm(in_features),
             nn.Linear(in_features, hidden),
             nn.ReLU(inplace=True),
             nn.Dropout(dropout),

@@ -3,8 +3,10 @@
 One training step = forward + loss + backward + Adam step of ``CageLitModule`` (task "mask",
 loss "mse") on a fixed synthetic batch (default 100, the paper's batch size), no data loading.
 Variants around the default (multires, width 8, BatchNorm in the Inception blocks, channels-last,
-2 threads): threads, memory format, BatchNorm, ``torch.compile``, fused Adam, widths, single-res,
-and the same step driven by a real ``lightning.Trainer`` (adds hooks and logging).
+2 threads, fused Adam): threads, memory format, BatchNorm, ``torch.compile``, for-loop Adam,
+widths, single-res, and the same step driven by a real ``lightning.Trainer`` (adds hooks and
+logging). ``--threads N`` runs every variant with N threads (1 gives comparable numbers on a
+machine whose cores are busy with other processes, where 2 threads wait on each other).
 
 Rounds interleave the variants so that a change in machine load hits all of them alike; the
 table gives the median samples/s over rounds (each round: the median step of ``--steps``
@@ -40,7 +42,7 @@ class Variant:
     channels_last: bool = True
     threads: int = 2
     compile: bool = False
-    fused_adam: bool = False
+    fused_adam: bool = True
     trainer: bool = False
 
 
@@ -51,7 +53,7 @@ VARIANTS = (
     replace(DEFAULT, name="NCHW (no channels_last)", channels_last=False),
     replace(DEFAULT, name="no BatchNorm", norm=False),
     replace(DEFAULT, name="torch.compile", compile=True),
-    replace(DEFAULT, name="fused Adam", fused_adam=True),
+    replace(DEFAULT, name="for-loop Adam (not fused)", fused_adam=False),
     replace(DEFAULT, name="width=4", width=4),
     replace(DEFAULT, name="width=6", width=6),
     replace(DEFAULT, name="width=12", width=12),
@@ -110,9 +112,9 @@ class StepRunner:
         self.module = make_module(v)
         self.batch = synthetic_batch(batch_size)
         if v.fused_adam:
-            self.optimizer = torch.optim.Adam(self.module.parameters(), lr=1e-3, fused=True)
-        else:
             self.optimizer = self.module.configure_optimizers()
+        else:
+            self.optimizer = torch.optim.Adam(self.module.parameters(), lr=1e-3)
         if not v.trainer:
             for _ in range(warmup + (2 if v.compile else 0)):  # compile: tracing and codegen
                 self.step()
@@ -171,11 +173,17 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--batch", type=int, default=100)
     parser.add_argument("--only", nargs="*", help="variant names to run (default: all)")
+    parser.add_argument("--threads", type=int,
+                        help="run every variant with this many threads (drops 'threads=1')")
     parser.add_argument("--json", type=Path, help="also write the rows as JSON here")
     args = parser.parse_args()
     variants = tuple(v for v in VARIANTS if not args.only or v.name in args.only)
+    if args.threads:
+        variants = tuple(replace(v, threads=args.threads) for v in variants
+                         if v.name != "threads=1")
     rows, loads = run(variants, args.rounds, args.steps, args.warmup, args.batch)
-    print(f"batch {args.batch}, {args.rounds} rounds x {args.steps} steps, torch "
+    print(f"batch {args.batch}, {args.rounds} rounds x {args.steps} steps, "
+          f"threads {args.threads or 'per variant'}, torch "
           f"{torch.__version__}, {os.cpu_count()} CPUs, load (1 min) before each round: "
           + ", ".join(f"{x:.2f}" for x in loads))
     print(f"| {'variant':26s} | params  | samples/s (median) | range       |")

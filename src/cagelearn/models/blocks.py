@@ -24,8 +24,8 @@ def channels_at(size: int, width: int) -> int:
 class ConvStem(nn.Module):
     """3x3 convolution and ReLU: ``(B, C_in, H, W) -> (B, C_out, H/s, W/s)``.
 
-    No normalisation: the input is pixel coverage in ``[0, 1]``, and BatchNorm over a few
-    channels at 32 x 32 costs more than the rest of a branch on a CPU (docs/models.md).
+    No normalisation: the input is pixel coverage in ``[0, 1]``, and BatchNorm over 8 channels
+    at 32 x 32 took ~20 % of a CPU training step (docs/models.md).
 
     Args:
         in_channels, out_channels: ``C_in``, ``C_out``.

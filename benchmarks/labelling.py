@@ -47,9 +47,14 @@ def seconds_per_config(scenes: list[tuple[np.ndarray, list]], method: str, **opt
     return (time.perf_counter() - t0) / n
 
 
+JOB_OBJECTS, JOB_CONFIGS = 40, 1000
+
+
 def job_seconds(workers: int, root: Path) -> float:
-    params = GenerationParams(name="bench", mode="band", n_objects=16, configs_per_object=400,
-                              seed=0, out_dir=root / f"w{workers}", workers=workers)
+    """Wall time of a whole PC-band labelling job (plan, pool, merge) with ``workers``."""
+    params = GenerationParams(name="bench", mode="band", n_objects=JOB_OBJECTS,
+                              configs_per_object=JOB_CONFIGS, seed=0,
+                              out_dir=root / f"w{workers}", workers=workers)
     t0 = time.perf_counter()
     generate(params, progress=lambda sizes, total, done: sizes)
     return time.perf_counter() - t0
@@ -73,7 +78,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         t1 = job_seconds(1, Path(tmp))
         t2 = job_seconds(2, Path(tmp))
-    rows.append(("labelling job, 16 objects x 400 PC-band", f"1 worker {t1:.1f} s, "
+    rows.append((f"labelling job, {JOB_OBJECTS} objects x {JOB_CONFIGS} PC-band",
+                 f"1 worker {t1:.1f} s, "
                  f"2 workers {t2:.1f} s, speed-up {t1 / t2:.2f}x"))
 
     mix = [(o, t[: args.rrt_configs]) for o, t in sampled_tools(3, args.rrt_configs, "band")]

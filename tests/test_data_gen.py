@@ -125,7 +125,6 @@ def test_resume_refuses_other_parameters(tmp_path: Path) -> None:
 
 
 def test_ray_backend_on_a_local_instance_matches_the_pool(tmp_path: Path) -> None:
-    pytest.importorskip("ray")
     args = ["dataset=pc_band", "n_objects=3", "configs_per_object=4", *FAST]
     run_cli(*args, "workers=1", f"out_dir={tmp_path / 'pool'}")
     run_cli(*args, "backend=ray", "workers=2", f"out_dir={tmp_path / 'ray'}")

@@ -25,7 +25,6 @@ from data_gen.jobs import PARTS_DIR, ObjectJob, job_is_done, read_job
 from data_gen.params import GenerationParams
 
 PARAMS_FILE = "params.json"
-SPLITS = ("train", "val", "test")
 _SPLIT_STREAM = 0x5B117  # a fixed stream id: the split is independent of the sampling streams
 
 

@@ -105,7 +105,7 @@ def test_resume_after_sigkill_is_byte_identical(tmp_path: Path, workers: int) ->
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and len(list((out / "parts").glob("*.done"))) < 2:
         time.sleep(0.02)
-    workers_pids = [c for c in _children(proc.pid)]
+    workers_pids = _children(proc.pid)
     proc.send_signal(signal.SIGKILL)  # the main process only, as a user's `kill -9 PID`
     proc.wait()
     assert not (out / "manifest.json").exists(), "the run finished before it could be killed"

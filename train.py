@@ -25,7 +25,9 @@ from hydra.utils import instantiate
 from lightning.pytorch.loggers import Logger, TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 
+from cagelearn.callbacks import TrainingThroughput
 from cagelearn.checkpoints import read_checkpoint
+from cagelearn.runtime import resolve_num_threads
 
 log = logging.getLogger(__name__)
 
@@ -60,11 +62,14 @@ def train(cfg: DictConfig) -> dict[str, Any]:
 
     The returned dict (also written to ``<paths.output_dir>/metrics.json`` by rank zero) holds the
     ``test/...`` metrics, ``monitor`` (the name of the monitored metric), ``best/<monitor>``
-    (its best validation value), ``best_model_path`` and ``global_step``.
+    (its best validation value), ``best_model_path``, ``global_step`` and, with the
+    ``throughput`` callback, ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``.
     """
     lightning.seed_everything(cfg.seed, workers=True)
-    if cfg.num_threads is not None:
-        torch.set_num_threads(cfg.num_threads)
+    num_threads = resolve_num_threads(cfg.num_threads)
+    if num_threads is not None:
+        torch.set_num_threads(num_threads)
+    log.info("torch threads: %d", torch.get_num_threads())
     if torch.cuda.is_available():
         torch.set_float32_matmul_precision(cfg.float32_matmul_precision)
     datamodule = instantiate(cfg.data)  # validates its arguments first: bad values fail here
@@ -110,6 +115,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             "global_step": trainer.global_step,
         }
     )
+    for callback in callbacks:
+        if isinstance(callback, TrainingThroughput):
+            metrics.update(callback.summary())
     if trainer.is_global_zero:
         write_metrics(Path(cfg.paths.output_dir) / METRICS_FILE, metrics)
         log.info("metrics: %s", json.dumps(metrics, sort_keys=True))

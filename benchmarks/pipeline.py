@@ -12,14 +12,13 @@ also timed alone. Prints a Markdown table of medians (timings on a shared machin
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 import torch
 
-from benchmarks.timing import median_seconds
 from cagelearn.data.store import DatasetStore
 from cagelearn.datasets import SHIPPED_DATASETS
+from cagelearn.evaluation.timing import time_pipeline
 from cagelearn.models.lit import CageLitModule
 from cagelearn.pipeline import CagePipeline
 from cagelearn.tools import tools_to_disks
@@ -36,10 +35,6 @@ def scenes(n: int) -> tuple[np.ndarray, list[np.ndarray]]:
     return obj.disks, tools
 
 
-WORST_CASE_THRESHOLD = 1e-9
-"""Every configuration counts as caged: the clearance network always runs."""
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mask", help="mask-task checkpoint (default: fresh model)")
@@ -53,51 +48,34 @@ def main() -> None:
     torch.set_num_threads(args.threads)
 
     if args.mask and args.clearance:
-        pipe = CagePipeline.from_checkpoints(
-            args.mask, args.clearance, threshold=WORST_CASE_THRESHOLD
-        )
+        pipe = CagePipeline.from_checkpoints(args.mask, args.clearance, threshold=args.threshold)
         source = "checkpoints"
     else:
         pipe = CagePipeline(
             CageLitModule(task="mask", arch=args.arch),
             CageLitModule(task="clearance", arch=args.arch),
-            threshold=WORST_CASE_THRESHOLD,
+            threshold=args.threshold,
         )
         source = f"fresh {args.arch} models"
     obj, tools = scenes(max(args.batch, args.singles))
+    t = time_pipeline(pipe, obj, tools[: args.batch], singles=args.singles)
 
-    for t in tools[:20]:  # warm up (numba compilation, torch kernels)
-        pipe.evaluate(obj, t)
-    latencies = []
-    for t in tools[: args.singles]:
-        t0 = time.perf_counter()
-        pipe.evaluate(obj, t)
-        latencies.append(time.perf_counter() - t0)
-    ms = 1000 * np.array(latencies)
-    batch = tools[: args.batch]
-    images = torch.from_numpy(pipe.render(obj, batch))
-    with torch.inference_mode():
-        t_mask = median_seconds(lambda: pipe.mask_model(images), repeats=5)
-        t_clearance = median_seconds(lambda: pipe.clearance_model(images), repeats=5)
-    t_render = median_seconds(lambda: pipe.render(obj, batch), repeats=5)
-    t_batch = median_seconds(lambda: pipe.evaluate_batch(obj, batch), repeats=5)
-    typical = CagePipeline(pipe.mask_model, pipe.clearance_model, threshold=args.threshold)
-    t_typical = median_seconds(lambda: typical.evaluate_batch(obj, batch), repeats=5)
-    caged = float(np.mean(typical.evaluate_batch(obj, batch)[0] >= args.threshold))
-
-    n = len(batch)
+    n = t.batch
     print(f"CagePipeline, {source}, {args.threads} torch threads, both networks on every "
           "configuration (worst case); medians\n")
     print("| measure | value | goal |")
     print("|---|---|---|")
-    print(f"| single configuration, p50 | {np.median(ms):.2f} ms | <= 2 ms |")
-    print(f"| single configuration, p95 | {np.quantile(ms, 0.95):.2f} ms | |")
-    print(f"| batch of {n}: evaluate_batch | {n / t_batch:,.0f} configs/s | >= 5,000 configs/s |")
+    print(f"| single configuration, p50 | {t.single_ms(0.5):.2f} ms | <= 2 ms |")
+    print(f"| single configuration, p95 | {t.single_ms(0.95):.2f} ms | |")
+    print(f"| batch of {n}: evaluate_batch (chunks of {t.chunk_size}) | {t.rate(t.batch_s):,.0f} "
+          "configs/s | >= 5,000 configs/s |")
+    print(f"| batch of {n}: evaluate_batch in one chunk (baseline) | {t.rate(t.one_chunk_s):,.0f} "
+          "configs/s | |")
     print(f"| batch of {n}: evaluate_batch at threshold {args.threshold:g} (clearance network on "
-          f"{caged:.0%}) | {n / t_typical:,.0f} configs/s | |")
-    print(f"| batch of {n}: mask network alone | {n / t_mask:,.0f} configs/s | |")
-    print(f"| batch of {n}: clearance network alone | {n / t_clearance:,.0f} configs/s | |")
-    print(f"| batch of {n}: rendering alone | {n / t_render:,.0f} configs/s | |")
+          f"{t.typical_caged:.0%}) | {t.rate(t.typical_s):,.0f} configs/s | |")
+    print(f"| batch of {n}: mask network alone | {t.rate(t.mask_s):,.0f} configs/s | |")
+    print(f"| batch of {n}: clearance network alone | {t.rate(t.clearance_s):,.0f} configs/s | |")
+    print(f"| batch of {n}: rendering alone | {t.rate(t.render_s):,.0f} configs/s | |")
 
 
 if __name__ == "__main__":

@@ -5,11 +5,11 @@
 defaults:
   - _self_
   - data: pc_band
-  - model: multires
   - task: mask
   - trainer: cpu
   - logger: tensorboard
   - callbacks: default
+  - model: multires       # after the groups a model config may override (model=vae does)
   - paths: default
   - hydra: default
   - optional experiment: null
@@ -21,5 +21,5 @@ seed: 0                   # lightning.seed_everything(seed, workers=True); also 
 ckpt_path: null           # a checkpoint to resume from exactly (model, optimizer, loops, callbacks)
 train: true               # fit the model
 test: true                # then test the best checkpoint (the last weights if none was saved)
-num_threads: 1            # torch.set_num_threads here: 1 keeps a small or shared CPU fast; null: one per core
+num_threads: auto         # torch threads: auto = the cores idle at start (1 on a busy machine); N; null = one per core
 float32_matmul_precision: high   # torch.set_float32_matmul_precision, applied on CUDA machines only

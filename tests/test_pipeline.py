@@ -4,17 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import lightning
 import numpy as np
 import pytest
 import torch
 
 import cagelearn.pipeline as pipeline_module
 from cagelearn.checkpoints import load_model, read_checkpoint
-from cagelearn.data.datamodule import CageDataModule
 from cagelearn.data.store import DatasetStore
 from cagelearn.datasets import SHIPPED_DATASETS
-from cagelearn.models.lit import CageLitModule
 from cagelearn.pipeline import NOT_CAGED, CagePipeline, PipelineResult
 from cagelearn.render import render_scene
 from cagelearn.tools import tools_to_disks
@@ -22,27 +19,9 @@ from cagelearn.tools import tools_to_disks
 PC_BAND = SHIPPED_DATASETS["pc_band"]
 
 
-def train_tiny(task: str, path: Path) -> CageLitModule:
-    """Fit a tiny CageLitModule for two steps on a few shipped objects; checkpoint it to path."""
-    lightning.seed_everything(0)
-    model = CageLitModule(task=task, arch="multires", width=2)
-    trainer = lightning.Trainer(
-        accelerator="cpu", max_steps=2, limit_val_batches=0, logger=False,
-        enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False,
-    )
-    datamodule = CageDataModule(str(PC_BAND), task=task, n_objects=4, batch_size=16)
-    trainer.fit(model, datamodule=datamodule)
-    trainer.save_checkpoint(path)
-    return model.eval()
-
-
 @pytest.fixture(scope="module")
-def checkpoints(tmp_path_factory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("checkpoints")
-    paths = {task: root / f"{task}.ckpt" for task in ("mask", "clearance")}
-    for task, path in paths.items():
-        train_tiny(task, path)
-    return paths
+def checkpoints(tiny_checkpoints) -> dict[str, Path]:
+    return tiny_checkpoints
 
 
 @pytest.fixture(scope="module")
@@ -109,6 +88,23 @@ def test_batch_shapes_threshold_and_agreement_with_the_networks(pipeline, scene)
     np.testing.assert_allclose(q_cl[caged], q_net[caged], rtol=0, atol=1e-5)
 
 
+@pytest.mark.parametrize("chunk_size", [1, 5, 1000])
+def test_chunks_give_the_results_of_one_call(pipeline, scene, chunk_size):
+    obj, tools = scene
+    images = torch.from_numpy(pipeline.render(obj, tools))
+    assert images.is_contiguous(memory_format=torch.channels_last)
+    p_sorted = np.sort(pipeline.predict(images)[0])
+    middle = len(tools) // 2
+    threshold = float(p_sorted[middle - 1 : middle + 1].mean())  # caged and uncaged, no ties
+    whole = CagePipeline(pipeline.mask_model, pipeline.clearance_model, threshold=threshold,
+                         chunk_size=len(tools))
+    chunked = CagePipeline(pipeline.mask_model, pipeline.clearance_model, threshold=threshold,
+                           chunk_size=chunk_size)
+    for expected, got in zip(whole.evaluate_batch(obj, tools), chunked.evaluate_batch(obj, tools),
+                             strict=True):
+        np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)  # batch-size kernels
+
+
 def test_single_evaluations_equal_the_batch(pipeline, scene):
     obj, tools = scene
     p_cage, q_cl = pipeline.evaluate_batch(obj, tools)
@@ -123,6 +119,8 @@ def test_bad_arguments_are_rejected(pipeline, scene):
     obj, tools = scene
     with pytest.raises(ValueError, match="threshold"):
         CagePipeline(pipeline.mask_model, pipeline.clearance_model, threshold=1.0)
+    with pytest.raises(ValueError, match="chunk_size must be a positive int, got 0"):
+        CagePipeline(pipeline.mask_model, pipeline.clearance_model, chunk_size=0)
     with pytest.raises(ValueError, match="tool_disks_list is empty"):
         pipeline.evaluate_batch(obj, [])
     with pytest.raises(ValueError, match=r"tool_disks_list\[1\]"):

@@ -142,6 +142,8 @@ def test_same_seed_gives_the_same_run(tmp_path):
     runs = [run_train(tmp_path / name, "debug=limit", "model=singleres", *TINY) for name in "ab"]
     for run in runs:
         run.pop("best_model_path")
+        for timing in ("perf/train_samples_per_s", "perf/data_wait_fraction"):
+            run.pop(timing)  # wall-clock figures
     assert runs[0] == runs[1]
     other = run_train(tmp_path / "c", "debug=limit", "model=singleres", *TINY, "seed=1")
     assert other["test/mse"] != runs[0]["test/mse"]
@@ -158,6 +160,9 @@ def test_limited_run_logs_to_tensorboard_and_resumes_exactly(tmp_path):
     assert scalar_steps(first, "train/loss_step") == [0, 1, 2]
     assert scalar_steps(first, "val/auroc") and scalar_steps(first, "test/auroc")
     assert (first / "tensorboard" / "hparams.yaml").is_file()
+    assert scalar_steps(first, "perf/train_samples_per_s")
+    assert metrics["perf/train_samples_per_s"] > 0
+    assert 0 < metrics["perf/data_wait_fraction"] < 1
 
     last = first / "checkpoints" / "last.ckpt"
     resumed = run_train(

@@ -22,3 +22,6 @@ rich_progress_bar:
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: epoch
+
+throughput:               # logs perf/train_samples_per_s and perf/data_wait_fraction per epoch
+  _target_: cagelearn.callbacks.TrainingThroughput

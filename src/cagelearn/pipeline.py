@@ -21,6 +21,9 @@ from cagelearn.checkpoints import load_model
 from cagelearn.geometry import as_disks
 from cagelearn.render import NETWORK_INPUT_SIZE, render_disks, render_disks_batch
 
+DEFAULT_CHUNK_SIZE = 256
+"""Configurations per network call of :class:`CagePipeline` (see its ``chunk_size``)."""
+
 NOT_CAGED: float = -1.0
 """``q_cl`` reported where the mask network says the configuration is not in C_cage."""
 
@@ -41,6 +44,9 @@ class CagePipeline:
         clearance_model: maps images ``(B, 2, 64, 64)`` float32 to Q_cl ``(B,)`` (workspace units).
         threshold: ``p_cage`` at or above which a configuration counts as caged, in (0, 1).
         device: where the models run.
+        chunk_size: configurations rendered and run through the networks at a time. On a CPU,
+            chunks of a few hundred stay in cache and run ~1.5x faster than one batch of
+            thousands (docs/models.md).
     """
 
     def __init__(
@@ -49,9 +55,13 @@ class CagePipeline:
         clearance_model: nn.Module,
         threshold: float = 0.5,
         device: str | torch.device = "cpu",
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
     ) -> None:
         if not 0 < threshold < 1:
             raise ValueError(f"threshold must lie strictly between 0 and 1, got {threshold!r}")
+        if not isinstance(chunk_size, int) or chunk_size < 1:
+            raise ValueError(f"chunk_size must be a positive int, got {chunk_size!r}")
+        self.chunk_size = chunk_size
         self.device = torch.device(device)
         self.mask_model = mask_model.to(self.device).eval()
         self.clearance_model = clearance_model.to(self.device).eval()
@@ -66,6 +76,7 @@ class CagePipeline:
         clearance: str | PathLike[str],
         device: str | torch.device = "cpu",
         threshold: float = 0.5,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
     ) -> CagePipeline:
         """The pipeline of a mask-task and a clearance-task CageLitModule checkpoint (loaded with
         ``weights_only=True``; a file of the wrong kind raises ``ValueError`` naming it)."""
@@ -74,6 +85,7 @@ class CagePipeline:
             load_model(clearance, task="clearance", device=device),
             threshold=threshold,
             device=device,
+            chunk_size=chunk_size,
         )
 
     def object_image(self, object_disks: ArrayLike) -> NDArray[np.float32]:
@@ -91,30 +103,43 @@ class CagePipeline:
         self, object_disks: ArrayLike, tool_disks_list: Sequence[ArrayLike]
     ) -> NDArray[np.float32]:
         """Network inputs ``(B, 2, 64, 64)`` of one object among ``B`` tool sets ``(M_b, 3)``:
-        the same as stacking ``cagelearn.render.render_scene`` of each scene."""
+        equal to stacking ``cagelearn.render.render_scene`` of each scene, but laid out
+        channels-last in memory (the layout the networks run in, so no copy is needed)."""
         tools = [as_disks(t, f"tool_disks_list[{b}]") for b, t in enumerate(tool_disks_list)]
         counts = np.array([t.shape[0] for t in tools], dtype=np.int64)
         padded = np.zeros((len(tools), int(counts.max(initial=1)), 3))
         for b, t in enumerate(tools):
             padded[b, : t.shape[0]] = t
-        images = np.empty((len(tools), 2, NETWORK_INPUT_SIZE, NETWORK_INPUT_SIZE), np.float32)
+        n = NETWORK_INPUT_SIZE
+        images = np.empty((len(tools), n, n, 2), np.float32).transpose(0, 3, 1, 2)
         images[:, 0] = self.object_image(object_disks)
         images[:, 1] = render_disks_batch(padded, counts)
         return images
 
     def predict(self, images: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``p_cage`` and ``q_cl`` ``(B,)`` of network inputs ``(B, 2, 64, 64)``; the clearance
-        network runs only on the configurations with ``p_cage >= threshold``."""
+        """``p_cage`` and ``q_cl`` ``(B,)`` of network inputs ``(B, 2, 64, 64)``, in chunks of
+        ``chunk_size``; the clearance network runs only on configurations with
+        ``p_cage >= threshold``."""
         x = torch.as_tensor(np.asarray(images, dtype=np.float32), device=self.device)
         if x.ndim != 4 or x.shape[1:] != (2, NETWORK_INPUT_SIZE, NETWORK_INPUT_SIZE):
             raise ValueError(f"images must have shape (B, 2, 64, 64), got {tuple(x.shape)}")
+        x = x.contiguous(memory_format=torch.channels_last)
+        p_cage = torch.empty(x.shape[0], dtype=torch.float64)
+        q_cl = torch.full_like(p_cage, NOT_CAGED)
         with torch.inference_mode():
-            p_cage = self.mask_model(x).double()
-            q_cl = torch.full_like(p_cage, NOT_CAGED)
-            caged = p_cage >= self.threshold
-            if bool(caged.any()):
-                q_cl[caged] = self.clearance_model(x[caged]).double()
-        return p_cage.cpu().numpy(), q_cl.cpu().numpy()
+            for start in range(0, x.shape[0], self.chunk_size):
+                chunk = x[start : start + self.chunk_size]
+                p = self.mask_model(chunk).double().cpu()
+                p_cage[start : start + chunk.shape[0]] = p
+                caged = p >= self.threshold
+                if bool(caged.all()):
+                    q = self.clearance_model(chunk).double().cpu()
+                    q_cl[start : start + chunk.shape[0]] = q
+                elif bool(caged.any()):
+                    rows = torch.nonzero(caged).squeeze(1)
+                    q = self.clearance_model(chunk[rows.to(self.device)]).double().cpu()
+                    q_cl[start + rows] = q
+        return p_cage.numpy(), q_cl.numpy()
 
     def evaluate_batch(
         self, object_disks: ArrayLike, tool_disks_list: Sequence[ArrayLike]
@@ -123,7 +148,12 @@ class CagePipeline:
         sets (disks ``(M_b, 3)`` each); ``q_cl = -1`` where ``p_cage < threshold``."""
         if len(tool_disks_list) == 0:
             raise ValueError("tool_disks_list is empty: at least one tool set is needed")
-        return self.predict(self.render(object_disks, tool_disks_list))
+        size = self.chunk_size
+        results = [
+            self.predict(self.render(object_disks, tool_disks_list[start : start + size]))
+            for start in range(0, len(tool_disks_list), size)
+        ]
+        return tuple(np.concatenate(parts) for parts in zip(*results, strict=True))
 
     def evaluate(self, object_disks: ArrayLike, tool_disks: ArrayLike) -> PipelineResult:
         """The result of one configuration: object disks ``(N, 3)``, tool disks ``(M, 3)``."""

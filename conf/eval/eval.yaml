@@ -1,0 +1,29 @@
+# python eval.py task=placement|trajectory|escape|timing|acquisition|noise [key=value ...]
+# See docs/evaluation.md. Each task writes figures and results.json into its run directory.
+defaults:
+  - _self_
+  - task: placement
+
+seed: 0                   # every random draw of the task derives from it
+num_threads: auto         # torch threads: auto = the cores idle at start; N; null = one per core
+device: cpu               # where the networks run: cpu or cuda
+data_root: ${paths.data_dir}/pc_band   # the dataset the task draws objects and labels from
+models:                   # checkpoint files or train.py run directories (best checkpoint used)
+  mask: ${paths.log_dir}/models/pc_band/mask
+  clearance: ${paths.log_dir}/models/pc_band/clearance
+query: null               # task=acquisition: a photo or mask (PNG/JPG) to propose cages for
+
+paths:
+  root_dir: ${oc.env:PROJECT_ROOT,${hydra:runtime.cwd}}
+  data_dir: ${paths.root_dir}/data
+  log_dir: ${paths.root_dir}/outputs
+  output_dir: ${hydra:runtime.output_dir}
+
+hydra:
+  run:
+    dir: ${paths.log_dir}/hydra/eval/${hydra:runtime.choices.task}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: ${paths.log_dir}/multirun/eval/${hydra:runtime.choices.task}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

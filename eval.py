@@ -1,0 +1,68 @@
+"""Evaluation tasks: ``python eval.py task=NAME [key=value ...]`` (see docs/evaluation.md).
+
+Composes ``conf/eval/eval.yaml`` with ``conf/eval/task/NAME.yaml``, builds the task from its
+``_target_`` (plain arguments), runs it with an :class:`~cagelearn.evaluation.context.EvalContext`
+and writes the results it returns to ``results.json`` in the run directory, beside the figures
+the task wrote and the resolved config (``.hydra/config.yaml``).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("PROJECT_ROOT", str(Path(__file__).resolve().parent))
+
+import hydra
+import torch
+from hydra.utils import instantiate
+from omegaconf import DictConfig
+
+from cagelearn.evaluation.context import EvalContext
+from cagelearn.runtime import resolve_num_threads
+
+log = logging.getLogger(__name__)
+
+RESULTS_FILE = "results.json"
+
+
+def evaluate(cfg: DictConfig) -> dict[str, Any]:
+    """Run the task of ``cfg`` (the composed ``conf/eval/eval.yaml``); return its results, also
+    written to ``<paths.output_dir>/results.json``."""
+    num_threads = resolve_num_threads(cfg.num_threads)
+    if num_threads is not None:
+        torch.set_num_threads(num_threads)
+    task = instantiate(cfg.task, _convert_="all")
+    context = EvalContext(
+        out_dir=Path(cfg.paths.output_dir),
+        seed=int(cfg.seed),
+        data_root=Path(cfg.data_root),
+        mask_model=Path(cfg.models.mask),
+        clearance_model=Path(cfg.models.clearance),
+        device=str(cfg.device),
+    )
+    context.out_dir.mkdir(parents=True, exist_ok=True)
+    results = task.run(context)
+    path = context.out_dir / RESULTS_FILE
+    path.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    log.info("results: %s", path)
+    return results
+
+
+@hydra.main(version_base="1.3", config_path="conf/eval", config_name="eval")
+def main(cfg: DictConfig) -> None:
+    """Hydra entry point; a missing input (file, checkpoint) or a bad value exits with status 1
+    and one clear message."""
+    try:
+        evaluate(cfg)
+    except (FileNotFoundError, ValueError) as error:
+        log.error("%s", error)
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()

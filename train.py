@@ -32,6 +32,7 @@ from cagelearn.runtime import resolve_num_threads
 log = logging.getLogger(__name__)
 
 METRICS_FILE = "metrics.json"
+CURVES_FILE = "test_curves.json"
 
 
 def instantiate_all(cfg: DictConfig | None) -> list[Any]:
@@ -63,7 +64,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     The returned dict (also written to ``<paths.output_dir>/metrics.json`` by rank zero) holds the
     ``test/...`` metrics, ``monitor`` (the name of the monitored metric), ``best/<monitor>``
     (its best validation value), ``best_model_path``, ``global_step`` and, with the
-    ``throughput`` callback, ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``.
+    ``throughput`` callback, ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``. The
+    mask task also writes the test F1 / accuracy curves to ``test_curves.json``.
     """
     lightning.seed_everything(cfg.seed, workers=True)
     num_threads = resolve_num_threads(cfg.num_threads)
@@ -120,6 +122,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             metrics.update(callback.summary())
     if trainer.is_global_zero:
         write_metrics(Path(cfg.paths.output_dir) / METRICS_FILE, metrics)
+        curve = getattr(model, "test_curve", None) if cfg.test else None
+        if curve is not None:  # mask task: the F1 / accuracy curves for reports (Fig. 10)
+            write_metrics(Path(cfg.paths.output_dir) / CURVES_FILE, curve.to_dict())
         log.info("metrics: %s", json.dumps(metrics, sort_keys=True))
     return metrics
 

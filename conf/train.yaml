@@ -12,6 +12,7 @@ defaults:
   - model: multires       # after the groups a model config may override (model=vae does)
   - paths: default
   - hydra: default
+  - scale: null           # smoke | paper: dataset and budget of a sweep (sweeps/README.md)
   - optional experiment: null
   - optional debug: null
 

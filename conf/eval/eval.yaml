@@ -14,7 +14,7 @@ models:                   # checkpoint files or train.py run directories (best c
 query: null               # task=acquisition: a photo or mask (PNG/JPG) to propose cages for
 
 paths:
-  root_dir: ${oc.env:PROJECT_ROOT,${hydra:runtime.cwd}}
+  root_dir: ${oc.env:PROJECT_ROOT,.}
   data_dir: ${paths.root_dir}/data
   log_dir: ${paths.root_dir}/outputs
   output_dir: ${hydra:runtime.output_dir}

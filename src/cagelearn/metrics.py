@@ -44,6 +44,11 @@ class ThresholdCurve:
     f1: NDArray[np.float64]
     accuracy: NDArray[np.float64]
 
+    def to_dict(self) -> dict[str, list[float]]:
+        """The three arrays as lists (JSON-ready)."""
+        return {"thresholds": self.thresholds.tolist(), "f1": self.f1.tolist(),
+                "accuracy": self.accuracy.tolist()}
+
 
 @dataclass(frozen=True)
 class IntervalErrors:

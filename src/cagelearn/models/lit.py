@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from lightning.pytorch.loggers import TensorBoardLogger
 from matplotlib.figure import Figure
 
-from cagelearn.metrics import ClearanceMetrics, MaskMetrics
+from cagelearn.metrics import ClearanceMetrics, MaskMetrics, ThresholdCurve
 from cagelearn.models.nets import ARCHS, DEFAULT_WIDTH, build_net, count_parameters
 from cagelearn.plotting.training import (
     clearance_scatter_figure,
@@ -88,6 +88,8 @@ class CageLitModule(L.LightningModule):
         self.val_metrics = self._new_metrics()
         self.test_metrics = self._new_metrics()
         self._samples: dict[str, tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = {}
+        self.test_curve: ThresholdCurve | None = None
+        """Mask task: F1 / accuracy over thresholds of the last test epoch (paper Fig. 10)."""
 
     def _new_metrics(self) -> MaskMetrics | ClearanceMetrics:
         if self.hparams.task == "mask":
@@ -191,6 +193,8 @@ class CageLitModule(L.LightningModule):
         self.log_dict({f"{stage}/{k}": v for k, v in values.items() if math.isfinite(v)})
         if not self.trainer.sanity_checking:
             self._log_figures(stage, metrics)
+        if stage == "test" and isinstance(metrics, MaskMetrics):
+            self.test_curve = metrics.curve()
         metrics.reset()
         self._samples.pop(stage, None)
 

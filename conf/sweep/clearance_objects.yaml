@@ -1,0 +1,19 @@
+# @package _global_
+# Paper Sec. 7.3, Fig. 12: CageClearanceNN trained on 10 / all training objects (paper: 1 / 10 /
+# 100 / 1000 / all; add data.n_objects=1,10,100,1000,null at paper scale), multires
+# and single-res, on PC-general and PC-band (test MSE on Q_cl x 0.1, also per Q_cl interval).
+#   python train.py -m +sweep=clearance_objects [scale=smoke|paper]
+defaults:
+  - override /scale: smoke
+  - override /task: clearance
+
+task_name: sweep_clearance_objects
+tags: [sweep, clearance_objects]
+
+hydra:
+  mode: MULTIRUN
+  sweeper:
+    params:
+      data: pc_general,pc_band
+      model: multires,singleres
+      data.n_objects: 10,null

@@ -1,4 +1,5 @@
-"""Reading CageLitModule checkpoints safely: ``torch.load(weights_only=True)`` and checks.
+"""Reading CageLitModule / VAELitModule checkpoints safely: ``torch.load(weights_only=True)``
+and checks.
 
 A checkpoint is the dict Lightning's ``ModelCheckpoint`` writes; this module needs its
 ``state_dict`` and ``hyper_parameters`` (plain values only, which is what makes
@@ -16,8 +17,11 @@ from typing import Any
 import torch
 
 from cagelearn.models.lit import CageLitModule
+from cagelearn.models.vae import VAELitModule
 
-TASKS = ("mask", "clearance")
+TASKS = ("mask", "clearance", "vae")
+_MARKER = {"mask": "arch", "clearance": "arch", "vae": "latent_dim"}
+"""A hyperparameter every checkpoint of the task's module holds."""
 
 
 def read_checkpoint(
@@ -25,9 +29,10 @@ def read_checkpoint(
 ) -> dict[str, Any]:
     """The checkpoint dict at ``path``, loaded with ``weights_only=True`` and checked.
 
-    ``task`` (``"mask"`` or ``"clearance"``; None: either) is the kind of CageLitModule the
-    checkpoint must hold. Raises ``FileNotFoundError`` for a missing file and ``ValueError``
-    naming the file for a truncated or non-checkpoint file or a checkpoint of another kind.
+    ``task`` (``"mask"`` or ``"clearance"``: a CageLitModule, ``"vae"``: a VAELitModule; None:
+    any) is the kind of model the checkpoint must hold. Raises ``FileNotFoundError`` for a
+    missing file and ``ValueError`` naming the file for a truncated or non-checkpoint file or a
+    checkpoint of another kind.
     """
     if task is not None and task not in TASKS:
         raise ValueError(f"task must be one of {TASKS} or None, got {task!r}")
@@ -50,8 +55,11 @@ def read_checkpoint(
             "hyper_parameters"
         )
     found = content["hyper_parameters"].get("task")
-    if found not in TASKS or "arch" not in content["hyper_parameters"]:
-        raise ValueError(f"checkpoint {str(file)!r} does not hold a CageLitModule (task {found!r})")
+    if found not in TASKS or _MARKER[found] not in content["hyper_parameters"]:
+        raise ValueError(
+            f"checkpoint {str(file)!r} does not hold a CageLitModule or VAELitModule "
+            f"(task {found!r})"
+        )
     if task is not None and found != task:
         raise ValueError(f"checkpoint {str(file)!r} holds a {found!r} model, expected {task!r}")
     return content
@@ -59,15 +67,17 @@ def read_checkpoint(
 
 def load_model(
     path: str | PathLike[str], task: str | None = None, device: str | torch.device = "cpu"
-) -> CageLitModule:
-    """The CageLitModule stored at ``path`` (see :func:`read_checkpoint`), on ``device``, in
-    eval mode."""
+) -> CageLitModule | VAELitModule:
+    """The CageLitModule (task mask / clearance) or VAELitModule (task vae) stored at ``path``
+    (see :func:`read_checkpoint`), on ``device``, in eval mode."""
     content = read_checkpoint(path, task, map_location=device)
+    hparams = content["hyper_parameters"]
+    module = VAELitModule if hparams["task"] == "vae" else CageLitModule
     try:
-        model = CageLitModule(**content["hyper_parameters"])
+        model = module(**hparams)
         model.load_state_dict(content["state_dict"])
     except (TypeError, RuntimeError) as exc:
         raise ValueError(
-            f"checkpoint {str(path)!r} does not match this version of CageLitModule: {exc}"
+            f"checkpoint {str(path)!r} does not match this version of {module.__name__}: {exc}"
         ) from exc
     return model.to(device).eval()

@@ -1,0 +1,12 @@
+# python eval.py task=escape_full [task.workers=16]: the escape task with hundreds of C_cage
+# configurations per object (the paper used 437-1311), parallel over worker processes.
+# About 5 x 300 x 100 = 150,000 trials of <= 10 s simulated (~12 ms each): ~30 core-minutes.
+defaults:
+  - escape
+  - _self_
+
+setting: full
+n_configs: 300
+workers: 8
+sample_batch: 2000
+max_samples: 200000

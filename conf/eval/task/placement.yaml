@@ -1,0 +1,9 @@
+# python eval.py task=placement (paper Sec. 8.1, Fig. 15): the last tool over a grid of
+# placements beside n-1 fixed tools; predicted vs grid-labeller C_cage region and Q_cl.
+_target_: cagelearn.evaluation.placement.PlacementTask
+n_objects: 3      # novel (split) objects with a C_cage configuration of n_tools tools
+n_tools: 4        # tools of the base configuration; n_tools - 1 stay fixed
+grid: 64          # placements per side (grid x grid per heatmap, over the whole workspace)
+threshold: 0.5    # p_cage at or above which a placement counts as caged
+repeats: 3        # timed runs per heatmap (median)
+split: test       # where the objects come from

@@ -1,0 +1,340 @@
+"""``task=placement`` (paper Sec. 8.1, Fig. 15): where to put the last caging tool.
+
+For a novel object and a partial cage (C_cage, Q_cl > 0) of ``n`` tools, ``n - 1`` tools stay
+fixed and the last one (kind and orientation fixed) is placed at every cell centre of a
+``grid x grid`` grid over the workspace. The pipeline predicts, per placement, C_cage
+membership and Q_cl; the grid labeller gives the ground truth. Placements whose tool overlaps
+the object or a fixed tool, or leaves the workspace, are collisions (grey), judged
+geometrically and left out of every metric.
+
+Metrics per object: IoU of the predicted and true C_cage regions, Spearman rank correlation of
+the clearance network's Q_cl with the true Q_cl inside the true region, AUROC of ``p_cage`` for
+the true region, and the wall time of one heatmap (placement grid + pipeline on the
+collision-free placements; also the pipeline on all ``grid^2`` placements), medians of
+``repeats``.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from numpy.typing import NDArray
+from scipy.stats import mannwhitneyu, spearmanr
+from tqdm import tqdm
+
+from cagelearn.caging import label_batch
+from cagelearn.evaluation.context import EvalContext
+from cagelearn.evaluation.scenes import ObjectScenes, split_objects
+from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD, median_seconds
+from cagelearn.geometry import WORKSPACE_HALF, Disks, signed_distance
+from cagelearn.pipeline import CagePipeline
+from cagelearn.plotting.io import save_figure
+from cagelearn.plotting.scene import TOOL_COLOUR, draw_disks
+from cagelearn.tools import ToolKind, tool_disks_per_tool
+
+log = logging.getLogger(__name__)
+
+FIGURE_FILE = "placement.png"
+CAGE_RGB = (0.42, 0.68, 0.84)  # C_cage cells of the mask panels (light blue)
+COLLISION_RGB = (0.62, 0.62, 0.62)
+OBJECT_DRAW_COLOUR = "#222222"
+LABEL_CHUNK = 512  # ground-truth labels per progress step
+MAX_BASE_TRIES = 20  # C_cage rows tried for a base configuration whose moved tool matters
+
+
+@dataclass(frozen=True, eq=False)
+class PlacementGrid:
+    """The last tool's placements over a ``size x size`` grid (row 0 at the top, image order).
+
+    Attributes:
+        xs, ys: cell-centre coordinates ``(size,)`` of the columns and rows (workspace units).
+        tools: all tool disks of each placement, fixed tools first, ``size^2`` arrays.
+        valid: ``(size, size)`` placements free of collisions and inside the workspace.
+    """
+
+    xs: NDArray[np.float64]
+    ys: NDArray[np.float64]
+    tools: list[Disks]
+    valid: NDArray[np.bool_]
+
+
+def placement_grid(
+    object_disks: Disks, fixed: Disks, kind: ToolKind, theta: float, size: int,
+    half: float = WORKSPACE_HALF,
+) -> PlacementGrid:
+    """Placements of a tool of ``kind`` at angle ``theta`` at the cell centres of a ``size``
+    grid over ``[-half, half]^2`` beside the ``fixed`` tool disks ``(M, 3)``."""
+    if not isinstance(size, int) or size < 2:
+        raise ValueError(f"grid size must be an int >= 2, got {size!r}")
+    centres = -half + (np.arange(size) + 0.5) * (2 * half / size)
+    xs, ys = centres, centres[::-1]
+    gx, gy = np.meshgrid(xs, ys)
+    local = kind.disks((0.0, 0.0, theta))  # (k, 3) about the reference point
+    placed = np.empty((size * size, local.shape[0], 3))
+    placed[..., 0] = gx.reshape(-1, 1) + local[:, 0]
+    placed[..., 1] = gy.reshape(-1, 1) + local[:, 1]
+    placed[..., 2] = local[:, 2]
+    centres_xy = placed[..., :2].reshape(-1, 2)
+    gap_obj = signed_distance(centres_xy, object_disks) - placed[..., 2].reshape(-1)
+    gap = gap_obj.reshape(size * size, -1).min(axis=1)
+    if len(fixed):
+        gap_fixed = signed_distance(centres_xy, fixed) - placed[..., 2].reshape(-1)
+        gap = np.minimum(gap, gap_fixed.reshape(size * size, -1).min(axis=1))
+    inside = np.all(np.abs(placed[..., :2]) + placed[..., 2:] <= half, axis=(1, 2))
+    valid = (gap > 0) & inside
+    tools = [np.concatenate([fixed, p]) for p in placed]
+    return PlacementGrid(xs, ys, tools, valid.reshape(size, size))
+
+
+@dataclass(frozen=True, eq=False)
+class PlacementMaps:
+    """Predicted and true maps ``(size, size)`` of one object; ``q_*`` is NaN off the region."""
+
+    pred_cage: NDArray[np.bool_]
+    pred_q: NDArray[np.float64]
+    true_cage: NDArray[np.bool_]
+    true_q: NDArray[np.float64]
+    valid: NDArray[np.bool_]
+
+
+def region_iou(pred: NDArray[np.bool_], true: NDArray[np.bool_]) -> float | None:
+    """Intersection over union of two boolean regions (None if both are empty)."""
+    union = int(np.sum(pred | true))
+    return None if union == 0 else float(np.sum(pred & true) / union)
+
+
+def region_auroc(score: NDArray[np.float64], true: NDArray[np.bool_]) -> float | None:
+    """AUROC of ``score`` for the ``true`` region (Mann-Whitney U; None if a class is empty)."""
+    pos, neg = score[true], score[~true]
+    if pos.size == 0 or neg.size == 0:
+        return None
+    return float(mannwhitneyu(pos, neg).statistic / (pos.size * neg.size))
+
+
+def rank_correlation(a: NDArray[np.float64], b: NDArray[np.float64]) -> float | None:
+    """Spearman correlation of ``a`` and ``b`` (None for fewer than 3 values or a constant)."""
+    if a.size < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
+        return None
+    return float(spearmanr(a, b).statistic)
+
+
+class PlacementTask:
+    """Last-tool placement heatmaps on the novel (``split``) objects of ``context.data_root``.
+
+    Args:
+        n_objects: objects evaluated: those with the most partial cages (C_cage, Q_cl > 0) of
+            ``n_tools`` tools (where there is a region to find).
+        n_tools: tools of the base configuration (``n - 1`` stay fixed).
+        grid: placements per side (``grid^2`` per heatmap).
+        threshold: ``p_cage`` at or above which a placement counts as caged.
+        repeats: timed runs of the heatmap (median reported): the placement grid and the
+            pipeline on its collision-free placements (``heatmap_s``), and the pipeline on all
+            ``grid^2`` placements (``all_placements_s``).
+        split: the dataset split the objects come from.
+    """
+
+    def __init__(
+        self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float = 0.5,
+        repeats: int = 3, split: str = "test",
+    ) -> None:
+        if not isinstance(n_objects, int) or n_objects < 1:
+            raise ValueError(f"n_objects must be a positive int, got {n_objects!r}")
+        if n_tools not in (2, 3, 4):
+            raise ValueError(f"n_tools must be 2, 3 or 4, got {n_tools!r}")
+        if not isinstance(repeats, int) or repeats < 1:
+            raise ValueError(f"repeats must be a positive int, got {repeats!r}")
+        self.n_objects, self.n_tools, self.grid = n_objects, n_tools, grid
+        self.threshold, self.repeats, self.split = threshold, repeats, split
+
+    def _partial(self, scene: ObjectScenes) -> NDArray[np.bool_]:
+        """Rows of ``scene`` that are partial cages (C_cage, Q_cl > 0) of ``n_tools`` tools."""
+        labels = scene.labels
+        return labels.in_cage & (labels.q_cl > 0) & (scene.configs.n_tools == self.n_tools)
+
+    def run(self, context: EvalContext) -> dict[str, Any]:
+        pipe = context.pipeline(self.threshold)
+        rng = np.random.default_rng(context.seed)
+        counts = {}  # objects with the most C_cage configurations of n_tools tools first
+        for s in split_objects(context.data_root, self.split):
+            counts[s] = int(np.sum(self._partial(s)))
+        scenes = sorted((s for s in counts if counts[s]), key=lambda s: -counts[s])
+        if not scenes:
+            raise ValueError(f"no {self.split!r} object of {context.data_root} has a partial cage "
+                             f"configuration of {self.n_tools} tools")
+        rows, panels = [], []
+        for scene in tqdm(scenes[: self.n_objects], desc="placement heatmaps", unit="object"):
+            result, panel = self._one_object(pipe, scene, rng)
+            rows.append(result)
+            panels.append(panel)
+        figure = placement_figure(panels)
+        save_figure(figure, context.out_dir / FIGURE_FILE)
+        ious = [r["iou"] for r in rows if r["iou"] is not None]
+        rhos = [r["spearman_q_cl"] for r in rows if r["spearman_q_cl"] is not None]
+        return {
+            "grid": self.grid,
+            "placements_per_heatmap": self.grid**2,
+            "objects": rows,
+            "mean_iou": float(np.mean(ious)) if ious else None,
+            "mean_spearman_q_cl": float(np.mean(rhos)) if rhos else None,
+            "median_heatmap_s": float(np.median([r["heatmap_s"] for r in rows])),
+            "median_all_placements_s": float(np.median([r["all_placements_s"] for r in rows])),
+            "figure": FIGURE_FILE,
+        }
+
+    def _heatmap(
+        self, pipe: CagePipeline, obj: Disks, fixed: Disks, kind: ToolKind, theta: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """What one heatmap costs: the placement grid, then the pipeline on its collision-free
+        placements; ``p_cage`` and ``q_cl`` of those."""
+        grid = placement_grid(obj, fixed, kind, theta, self.grid)
+        return pipe.evaluate_batch(obj, [t for t, ok in zip(grid.tools, grid.valid.flat,
+                                                            strict=True) if ok])
+
+    def _base_configuration(
+        self, scene: ObjectScenes, rng: np.random.Generator
+    ) -> tuple[int, int]:
+        """A random partial cage (C_cage, Q_cl > 0) of ``n_tools`` tools and the slot of the
+        tool to move: one whose removal leaves the object outside C_cage (so its placement
+        matters), else any."""
+        candidates = np.flatnonzero(self._partial(scene))
+        order = rng.permutation(candidates)
+        for row in order[:MAX_BASE_TRIES]:
+            slots = np.flatnonzero(scene.configs.kind_ids[row] >= 0)
+            per_tool = tool_disks_per_tool(scene.tool_kinds, scene.configs.kind_ids[row],
+                                           scene.configs.poses[row].astype(np.float64))
+            rest = [np.concatenate([d for j, d in enumerate(per_tool) if j != i])
+                    for i in range(len(per_tool))]
+            breaking = [int(slots[i]) for i, lab in enumerate(label_batch(scene.record.disks, rest))
+                        if not lab.in_cage]
+            if breaking:
+                return int(row), int(rng.choice(breaking))
+        row = int(order[0])
+        return row, int(rng.choice(np.flatnonzero(scene.configs.kind_ids[row] >= 0)))
+
+    def _one_object(
+        self, pipe: CagePipeline, scene: ObjectScenes, rng: np.random.Generator
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Metrics and figure panel of one object (a random C_cage base configuration, a
+        random tool of it moved)."""
+        obj = scene.record.disks
+        row, moved = self._base_configuration(scene, rng)
+        kind_ids, poses = scene.configs.kind_ids[row], scene.configs.poses[row].astype(np.float64)
+        slots = np.flatnonzero(kind_ids >= 0)
+        keep = slots[slots != moved]
+        fixed = np.concatenate(tool_disks_per_tool(scene.tool_kinds, kind_ids[keep], poses[keep]))
+        kind = scene.tool_kinds[kind_ids[moved]]
+        theta = float(poses[moved, 2])
+        grid = placement_grid(obj, fixed, kind, theta, self.grid)
+
+        heatmap_s = median_seconds(lambda: self._heatmap(pipe, obj, fixed, kind, theta),
+                                   self.repeats)
+        all_s = median_seconds(lambda: pipe.evaluate_batch(obj, grid.tools), self.repeats)
+
+        worst = CagePipeline(pipe.mask_model, pipe.clearance_model,
+                             threshold=WORST_CASE_THRESHOLD, device=pipe.device,
+                             chunk_size=pipe.chunk_size)
+        valid = grid.valid.reshape(-1)
+        idx = np.flatnonzero(valid)
+        p_cage, q_net = worst.evaluate_batch(obj, [grid.tools[k] for k in idx])
+        labels = []
+        for start in range(0, idx.size, LABEL_CHUNK):
+            labels += label_batch(obj, [grid.tools[k] for k in idx[start : start + LABEL_CHUNK]])
+        shape = grid.valid.shape
+        in_cage = np.array([lab.in_cage for lab in labels], dtype=bool)
+        maps = PlacementMaps(
+            pred_cage=_scatter(idx, p_cage >= self.threshold, shape, False),
+            pred_q=_scatter(idx, q_net, shape, np.nan),
+            true_cage=_scatter(idx, in_cage, shape, False),
+            true_q=_scatter(idx, np.array([lab.q_cl for lab in labels]), shape, np.nan),
+            valid=grid.valid,
+        )
+        iou = region_iou(maps.pred_cage, maps.true_cage)
+        auroc = region_auroc(p_cage, in_cage)
+        rho = rank_correlation(maps.pred_q[maps.true_cage], maps.true_q[maps.true_cage])
+        result = {
+            "object": scene.record.id,
+            "object_index": scene.record.index,
+            "config_row": row,
+            "moved_tool": kind.name,
+            "valid_placements": int(grid.valid.sum()),
+            "true_region": int(maps.true_cage.sum()),
+            "pred_region": int(maps.pred_cage.sum()),
+            "iou": iou,
+            "auroc_p_cage": auroc,
+            "max_p_cage": float(p_cage.max()) if p_cage.size else None,
+            "spearman_q_cl": rho,
+            "heatmap_s": heatmap_s,
+            "all_placements_s": all_s,
+        }
+        log.info("%s", result)
+        panel = {"object": obj, "fixed": fixed, "moved": poses[moved, :2], "maps": maps,
+                 "extent": _extent(grid), "title": scene.record.id, "iou": iou, "rho": rho}
+        return result, panel
+
+
+def _scatter(idx: NDArray, values: NDArray, shape: tuple[int, int], fill: Any) -> NDArray:
+    """``values`` at the flat indices ``idx`` of an array of ``shape``, ``fill`` elsewhere."""
+    out = np.full(shape[0] * shape[1], fill, dtype=np.asarray(values).dtype)
+    out[idx] = values
+    return out.reshape(shape)
+
+
+def _extent(grid: PlacementGrid) -> tuple[float, float, float, float]:
+    """imshow extent (left, right, bottom, top) of the grid's cells."""
+    h = (grid.xs[1] - grid.xs[0]) / 2
+    return (grid.xs[0] - h, grid.xs[-1] + h, grid.ys[-1] - h, grid.ys[0] + h)
+
+
+def _mask_rgb(cage: NDArray[np.bool_], valid: NDArray[np.bool_]) -> NDArray[np.float64]:
+    rgb = np.ones((*cage.shape, 3))
+    rgb[cage] = CAGE_RGB
+    rgb[~valid] = COLLISION_RGB
+    return rgb
+
+
+def _q_rgb(q: NDArray[np.float64], region: NDArray[np.bool_], valid: NDArray[np.bool_],
+           vmin: float, vmax: float) -> NDArray[np.float64]:
+    """Q_cl normalised to [0, 1] over ``[vmin, vmax]`` (viridis: dark = low Q_cl = best) inside
+    ``region``, white outside, grey on collisions."""
+    rgb = np.ones((*q.shape, 3))
+    norm = np.clip((q - vmin) / max(vmax - vmin, 1e-9), 0, 1)
+    rgb[region] = plt.get_cmap("viridis")(norm[region])[:, :3]
+    rgb[~valid] = COLLISION_RGB
+    return rgb
+
+
+def _draw_panel(ax: Axes, image: NDArray, panel: dict[str, Any], title: str) -> None:
+    ax.imshow(image, extent=panel["extent"], interpolation="nearest")
+    draw_disks(ax, panel["object"], OBJECT_DRAW_COLOUR, alpha=0.8)
+    draw_disks(ax, panel["fixed"], TOOL_COLOUR, alpha=0.95)
+    ax.plot(*panel["moved"], marker="x", color="red", markersize=4, mew=1)
+    ax.set_xlim(panel["extent"][:2])
+    ax.set_ylim(panel["extent"][2:])
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title, fontsize=7, pad=2)
+
+
+def placement_figure(panels: list[dict[str, Any]]) -> plt.Figure:
+    """One row per object: predicted mask, predicted Q_cl, true mask, true Q_cl (Fig. 15)."""
+    fig, axes = plt.subplots(len(panels), 4, figsize=(8, 2.1 * len(panels)), squeeze=False)
+    for ax_row, panel in zip(axes, panels, strict=True):
+        m = panel["maps"]
+        in_true = m.true_q[m.true_cage]
+        vmin, vmax = (float(in_true.min()), float(in_true.max())) if in_true.size else (0.0, 1.0)
+        iou = "n/a" if panel["iou"] is None else f"{panel['iou']:.2f}"
+        rho = "n/a" if panel["rho"] is None else f"{panel['rho']:.2f}"
+        _draw_panel(ax_row[0], _mask_rgb(m.pred_cage, m.valid), panel,
+                    f"{panel['title']}\npredicted C_cage (IoU {iou})")
+        _draw_panel(ax_row[1], _q_rgb(m.pred_q, m.pred_cage, m.valid, vmin, vmax), panel,
+                    f"predicted Q_cl (Spearman {rho})")
+        _draw_panel(ax_row[2], _mask_rgb(m.true_cage, m.valid), panel, "true C_cage (grid)")
+        _draw_panel(ax_row[3], _q_rgb(m.true_q, m.true_cage, m.valid, vmin, vmax), panel,
+                    f"true Q_cl ({vmin:.2f} dark to {vmax:.2f} yellow)")
+    return fig

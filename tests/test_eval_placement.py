@@ -1,0 +1,42 @@
+"""``python eval.py task=placement``: last-tool placement heatmaps (paper Fig. 15)."""
+
+import numpy as np
+from eval_run import run_eval
+
+from cagelearn.evaluation.placement import placement_grid, rank_correlation, region_iou
+from cagelearn.tools import ToolKind
+
+
+def test_placement_grid_marks_collisions_and_the_border():
+    obj = np.array([[0.0, 0.0, 5.0]])
+    fixed = np.array([[20.0, 0.0, 2.0]])
+    grid = placement_grid(obj, fixed, ToolKind("disk", 1), 0.0, size=64)
+    assert grid.valid.shape == (64, 64) and len(grid.tools) == 64 * 64
+    gx, gy = np.meshgrid(grid.xs, grid.ys)
+    expected = ((np.hypot(gx, gy) > 7) & (np.hypot(gx - 20, gy) > 4)
+                & (np.abs(gx) <= 30) & (np.abs(gy) <= 30))
+    np.testing.assert_array_equal(grid.valid, expected)
+    assert grid.ys[0] > grid.ys[-1]  # row 0 at the top, as in the images
+    np.testing.assert_allclose(grid.tools[5][-1], [grid.xs[5], grid.ys[0], 2.0])
+    np.testing.assert_array_equal(grid.tools[5][0], fixed[0])
+
+
+def test_region_metrics_known_answers():
+    a = np.array([True, True, False, False])
+    b = np.array([True, False, True, False])
+    assert region_iou(a, b) == 1 / 3
+    assert region_iou(a & False, b & False) is None
+    assert rank_correlation(np.array([1.0, 2, 3, 4]), np.array([10.0, 20, 25, 100])) == 1.0
+    assert rank_correlation(np.array([1.0, 2]), np.array([2.0, 1])) is None
+
+
+def test_placement_heatmaps(tmp_path, tiny_checkpoints):
+    r = run_eval("placement", tmp_path, tiny_checkpoints, "task.grid=16", "task.n_objects=1",
+                 "task.repeats=1")
+    assert r["placements_per_heatmap"] == 256 and len(r["objects"]) == 1
+    row = r["objects"][0]
+    assert 0 < row["valid_placements"] < 256
+    assert 0 <= row["true_region"] <= row["valid_placements"]
+    assert row["iou"] is None or 0 <= row["iou"] <= 1
+    assert row["heatmap_s"] > 0 and row["all_placements_s"] > 0
+    assert (tmp_path / "placement.png").stat().st_size > 10_000

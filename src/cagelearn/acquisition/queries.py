@@ -1,0 +1,43 @@
+"""Novel query objects: a dataset split's objects, topped up with fresh library shapes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from cagelearn.data.store import DatasetStore
+from cagelearn.disks import approximate_by_disks
+from cagelearn.geometry import Disks
+from cagelearn.shapes import library_shape
+
+
+@dataclass(frozen=True)
+class QueryObject:
+    """A novel object: ``id``, shape ``family`` and ``disks`` ``(N, 3)`` at its identity pose."""
+
+    id: str
+    family: str
+    disks: Disks
+
+
+def novel_queries(store: DatasetStore, n_queries: int | None = None, split: str = "test"
+                  ) -> list[QueryObject]:
+    """``n_queries`` novel objects (default: all of ``split``): the objects of ``split`` in
+    dataset order, then library shapes the dataset does not hold (objects ``n_objects``,
+    ``n_objects + 1``, ... of the library seed the dataset was generated from), approximated by
+    disks like the dataset's."""
+    split_objects = [QueryObject(r.id, r.family, r.disks) for r in store.objects
+                     if r.split == split]
+    n = len(split_objects) if n_queries is None else int(n_queries)
+    if n < 1:
+        raise ValueError(f"n_queries must be >= 1, got {n_queries!r}")
+    if not split_objects and n_queries is None:
+        raise ValueError(f"{store.root} has no object of split {split!r}")
+    queries = split_objects[:n]
+    params = store.manifest.params
+    seed, start = int(params["seed"]), int(params["n_objects"])
+    max_disks = int(params.get("max_disks", 100))
+    for index in range(start, start + n - len(queries)):
+        shape = library_shape(seed, index)
+        disks = approximate_by_disks(shape.polygon, max_disks=max_disks).disks
+        queries.append(QueryObject(shape.id, shape.family, disks))
+    return queries

@@ -1,0 +1,295 @@
+"""``python eval.py task=acquisition``: cage acquisition for novel objects (Table 2, Fig. 18),
+with network re-ranking, or for a photo (``query=PATH``, Fig. 21). See docs/acquisition.md."""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from cagelearn.acquisition.figures import Fig18Row, fig18, fig21, verdict
+from cagelearn.acquisition.known import Cages, KnownSet, known_set
+from cagelearn.acquisition.photo import read_photo
+from cagelearn.acquisition.queries import QueryObject, novel_queries
+from cagelearn.acquisition.rerank import ORDERS, rerank
+from cagelearn.acquisition.retrieval import (
+    METRICS,
+    Metric,
+    Retrieval,
+    closest,
+    make_metric,
+    random_retrieval,
+)
+from cagelearn.acquisition.scoring import (
+    QueryScores,
+    acquired_cages,
+    score_ranked,
+    score_retrieval,
+    summarize,
+)
+from cagelearn.acquisition.tables import write_table2
+from cagelearn.acquisition.transfer import collision_free, judge, tool_disk_list
+from cagelearn.acquisition.views import DEFAULT_ROTATIONS, QueryViews, query_views
+from cagelearn.data.store import DatasetStore
+from cagelearn.evaluation.context import EvalContext, resolve_checkpoint
+from cagelearn.plotting.io import save_figure
+
+log = logging.getLogger(__name__)
+
+RERANK_ROW = "rerank_{}"
+"""Table 2's rows of the network re-ranking, one per candidate order."""
+
+TRAIN_VAE = "python train.py model=vae hydra.run.dir=outputs/models/vae_pc_band"
+"""The command that trains the default VAE of the acquisition tasks (docs/vae.md)."""
+
+
+def load_metrics(names: Sequence[str], known: KnownSet, vae: str | Path, device: str
+                 ) -> dict[str, Metric | None]:
+    """The metrics called ``names`` over ``known`` (``"random"`` maps to None); the VAE's
+    encoder is loaded from ``vae`` (checkpoint or run dir) only if ``"vae"`` is asked for."""
+    unknown = [n for n in names if n not in METRICS]
+    if unknown or not names:
+        raise ValueError(f"metrics must be a non-empty list of {METRICS}, got {list(names)}")
+    encoder = None
+    if "vae" in names:
+        try:
+            path = resolve_checkpoint(vae)
+        except FileNotFoundError:
+            raise FileNotFoundError(
+                f"no VAE checkpoint at {vae}; train one with\n  {TRAIN_VAE}\nor pass "
+                "task.vae=PATH, or leave the VAE out: task.metrics=[hausdorff,hamming,random]"
+            ) from None
+        from cagelearn.models.vae import load_encoder
+
+        encoder = load_encoder(path, device=device)
+    return {n: None if n == "random" else make_metric(n, known, encoder) for n in names}
+
+
+def labeller_options(store: DatasetStore) -> dict[str, Any]:
+    """The grid labeller's options the dataset was labelled with (the query's ground truth
+    uses the same resolution)."""
+    params = store.manifest.params
+    return dict(params.get("labeller_options", {})) if params.get("method") == "grid" else {}
+
+
+def retrieve(metric: Metric | None, views: QueryViews, n_known: int, k: int,
+             rng: np.random.Generator) -> Retrieval:
+    """The ``k`` closest known objects by ``metric`` (None: the random baseline)."""
+    if metric is None:
+        return random_retrieval(n_known, views.angles, k, rng)
+    return closest(metric.distances(views), views.angles, k)
+
+
+def pick_figure_queries(queries: Sequence[QueryObject], families: Sequence[str], n: int = 3
+                        ) -> list[int]:
+    """Positions of up to ``n`` queries: the first of each family in ``families``, then the
+    first queries not yet picked."""
+    picked: list[int] = []
+    for family in families:
+        hit = next((i for i, q in enumerate(queries) if q.family == family and i not in picked),
+                   None)
+        if hit is not None and len(picked) < n:
+            picked.append(hit)
+    picked += [i for i in range(len(queries)) if i not in picked][: n - len(picked)]
+    return picked
+
+
+class AcquisitionTask:
+    """Table 2 (retrieval by each metric, and re-ranking) over novel objects, or proposals for
+    a photo.
+
+    Args:
+        n_queries: novel objects (default: the dataset's ``query_split``; more are topped up
+            with fresh library shapes, ``500`` for the paper's setting).
+        metrics: rows of Table 2 among ``vae``, ``hausdorff``, ``hamming``, ``random``.
+        vae: the VAE checkpoint or ``train.py`` run dir (needed for ``vae``).
+        rerank: the network re-ranking's candidate orders (``clearance``, ``retrieval``; see
+            :mod:`cagelearn.acquisition.rerank`), one row each (needs ``models.mask`` and
+            ``models.clearance``); empty: none. The first also orders a photo's proposals.
+        rerank_metric: the retrieval whose objects the re-ranking candidates come from.
+        rerank_objects, rerank_cages: candidates = the best ``rerank_cages`` partial cages of
+            each of the ``rerank_objects`` closest objects.
+        threshold: the mask network's C_cage threshold in the re-ranking.
+        top_objects, top_cages: Table 2's top 5 objects and 5 cages per object.
+        n_rotations: rotations each query is compared in.
+        known_split, query_split: the dataset splits of the known and the novel objects.
+        figure_families: Fig. 18 shows the first query of each of these families.
+        query: a photo or mask (PNG/JPG): propose cages for it instead of Table 2.
+        photo_metric: the retrieval used for a photo.
+        n_proposals: proposals written for a photo (best first).
+    """
+
+    def __init__(
+        self,
+        n_queries: int | None = None,
+        metrics: Sequence[str] = METRICS,
+        vae: str = "outputs/models/vae_pc_band",
+        rerank: Sequence[str] = ("retrieval", "clearance"),
+        rerank_metric: str = "hamming",
+        rerank_objects: int = 5,
+        rerank_cages: int = 20,
+        threshold: float = 0.3,
+        top_objects: int = 5,
+        top_cages: int = 5,
+        n_rotations: int = DEFAULT_ROTATIONS,
+        known_split: str = "train",
+        query_split: str = "test",
+        figure_families: Sequence[str] = ("washer", "key", "hook"),
+        query: str | None = None,
+        photo_metric: str = "vae",
+        n_proposals: int = 10,
+    ) -> None:
+        for name, value in (("rerank_metric", rerank_metric), ("photo_metric", photo_metric)):
+            if value not in METRICS[:3]:
+                raise ValueError(f"{name} must be one of {METRICS[:3]}, got {value!r}")
+        for name, value in (("rerank_objects", rerank_objects), ("rerank_cages", rerank_cages),
+                            ("top_objects", top_objects), ("top_cages", top_cages),
+                            ("n_proposals", n_proposals)):
+            if not (isinstance(value, int) and value >= 1):
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        self.n_queries = n_queries
+        self.metrics = list(metrics)
+        self.vae = vae
+        bad = [o for o in rerank if o not in ORDERS]
+        if bad:
+            raise ValueError(f"rerank must list orders among {ORDERS}, got {list(rerank)}")
+        self.rerank = list(rerank)
+        self.rerank_metric = rerank_metric
+        self.rerank_objects = rerank_objects
+        self.rerank_cages = rerank_cages
+        self.threshold = threshold
+        self.top_objects = top_objects
+        self.top_cages = top_cages
+        self.n_rotations = n_rotations
+        self.known_split = known_split
+        self.query_split = query_split
+        self.figure_families = list(figure_families)
+        self.query = query
+        self.photo_metric = photo_metric
+        self.n_proposals = n_proposals
+
+    def run(self, context: EvalContext) -> dict[str, Any]:
+        store = DatasetStore.open(context.data_root)
+        known = known_set(store, self.known_split)
+        if self.query is not None:
+            return self._photo(context, store, known)
+        return self._table(context, store, known)
+
+    def _table(self, context: EvalContext, store: DatasetStore, known: KnownSet
+               ) -> dict[str, Any]:
+        queries = novel_queries(store, self.n_queries, self.query_split)
+        names = list(dict.fromkeys(self.metrics + ([self.rerank_metric] if self.rerank else [])))
+        metrics = load_metrics(names, known, self.vae, context.device)
+        pipeline = context.pipeline(self.threshold) if self.rerank else None
+        options = labeller_options(store)
+        k = min(len(known), max(self.top_objects, self.rerank_objects))
+        rows = self.metrics + [RERANK_ROW.format(order) for order in self.rerank]
+        scores: dict[str, list[QueryScores]] = {row: [] for row in rows}
+        shown = set(pick_figure_queries(queries, self.figure_families))
+        figure_rows: list[Fig18Row] = []
+        for i, query in enumerate(tqdm(queries, desc="acquisition", unit="query")):
+            views = query_views(query.disks, n_rotations=self.n_rotations)
+            rng = np.random.default_rng([context.seed, i])
+            found = {n: retrieve(m, views, len(known), k, rng) for n, m in metrics.items()}
+            for name in self.metrics:
+                scores[name].append(score_retrieval(query.disks, known, found[name], options,
+                                                    self.top_objects, self.top_cages))
+            for order in self.rerank:
+                ranked = rerank(query.disks, known, found[self.rerank_metric], pipeline,
+                                self.rerank_objects, self.rerank_cages, by=order)
+                scores[RERANK_ROW.format(order)].append(score_ranked(
+                    query.disks, known, ranked.cages, options, self.top_objects * self.top_cages))
+            if i in shown:
+                figure_rows += [Fig18Row(row, query.id, query.disks,
+                                         found.get(row, found[self.rerank_metric]),
+                                         scores[row][-1]) for row in rows]
+        table = {row: summarize(scores[row]) for row in rows}
+        files = write_table2(table, context.out_dir / "acquisition_table2")
+        files.append(save_figure(fig18(figure_rows, known, self.top_objects),
+                                 context.out_dir / "acquisition_fig18.png"))
+        log.info("Table 2 (%d queries, %d known objects):\n%s", len(queries), len(known),
+                 files[0].read_text())
+        return {
+            "table2": table,
+            "n_queries": len(queries),
+            "n_known": len(known),
+            "queries": [q.id for q in queries],
+            "files": [str(f.relative_to(context.out_dir)) for f in files],
+        }
+
+    def _photo(self, context: EvalContext, store: DatasetStore, known: KnownSet
+               ) -> dict[str, Any]:
+        photo = read_photo(self.query)
+        metric = load_metrics([self.photo_metric], known, self.vae, context.device)
+        views = query_views(photo.disks, n_rotations=self.n_rotations)
+        found = retrieve(metric[self.photo_metric], views, len(known),
+                         min(len(known), self.rerank_objects), np.random.default_rng(context.seed))
+        if self.rerank:
+            ranked = rerank(photo.disks, known, found, context.pipeline(self.threshold),
+                            self.rerank_objects, self.rerank_cages, by=self.rerank[0])
+            cages, ranks = ranked.cages, ranked.object_rank
+            p_cage, q_pred = ranked.p_cage, ranked.q_cl
+        else:
+            cages, ranks = acquired_cages(known, found, self.rerank_objects, self.rerank_cages)
+            order = np.argsort(~collision_free(photo.disks, known.tool_kinds, cages),
+                               kind="stable")
+            cages, ranks = cages.take(order), ranks[order]
+            p_cage = q_pred = np.full(len(cages), np.nan)
+        top = cages.take(slice(0, self.n_proposals))
+        outcome = judge(photo.disks, known.tool_kinds, top, **labeller_options(store))
+        tools = tool_disk_list(known.tool_kinds, top)
+        proposals = [
+            _proposal(i, tools[i], top, outcome, known, found, int(ranks[i]), p_cage[i],
+                      q_pred[i]) for i in range(len(top))
+        ]
+        result = {
+            "image": str(self.query),
+            "units": "workspace units; pixel (col, row) = origin_px + (x, -y) * pixels_per_unit",
+            "origin_px": list(photo.origin),
+            "pixels_per_unit": photo.pixels_per_unit,
+            "object_disks": photo.disks.tolist(),
+            "metric": self.photo_metric,
+            "order": self.rerank[0] if self.rerank else "retrieval, collision-free first",
+            "retrieved": [{"id": known.ids[o], "distance": float(d),
+                           "rotation_deg": float(np.degrees(a))}
+                          for o, d, a in zip(found.objects, found.distances, found.angles,
+                                             strict=True)],
+            "proposals": proposals,
+        }
+        path = context.out_dir / "proposals.json"
+        path.write_text(json.dumps(result, indent=2) + "\n")
+        captions = [f"#{i + 1}: {verdict(outcome, i)}" for i in range(min(3, len(top)))]
+        figure = save_figure(fig21(photo, tools[:3], captions), context.out_dir / "proposals.png")
+        log.info("%d proposals for %s: %s, %s", len(proposals), self.query, path, figure)
+        return {
+            "image": str(self.query),
+            "n_proposals": len(proposals),
+            "best": proposals[0] if proposals else None,
+            "files": [path.name, figure.name],
+        }
+
+
+def _proposal(i: int, tools: np.ndarray, cages: Cages, outcome, known: KnownSet,
+              found: Retrieval, rank: int, p_cage: float, q_pred: float) -> dict[str, Any]:
+    """One entry of ``proposals.json``."""
+
+    def number(x: float) -> float | None:
+        return None if np.isnan(x) else float(x)
+
+    return {
+        "rank": i + 1,
+        "tool_disks": tools.tolist(),
+        "tool_kinds": [known.tool_kinds[k].name for k in cages.kind_ids[i] if k >= 0],
+        "tool_poses": cages.poses[i][cages.kind_ids[i] >= 0].tolist(),
+        "source_object": known.ids[found.objects[rank]],
+        "rotation_deg": float(np.degrees(found.angles[rank])),
+        "source_q_cl": float(cages.q_cl[i]),
+        "network": {"p_cage": number(p_cage), "q_cl": number(q_pred)},
+        "labeller": {"in_cage": bool(outcome.in_cage[i]), "collision": bool(outcome.collision[i]),
+                     "q_cl": float(outcome.q_cl[i]), "eps_col": float(outcome.eps_col[i])},
+    }

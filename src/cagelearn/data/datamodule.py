@@ -21,7 +21,6 @@ from typing import Any
 
 import lightning as L
 import numpy as np
-import torch
 from torch.utils.data import DataLoader
 
 from cagelearn.data.composition import (
@@ -34,6 +33,7 @@ from cagelearn.data.composition import (
     oversampled_train,
     subset_objects,
 )
+from cagelearn.data.loaders import split_loader
 from cagelearn.data.schema import LABELLER_CODES
 from cagelearn.data.store import DatasetStore
 from cagelearn.data.torch_dataset import CageDataset
@@ -146,16 +146,8 @@ class CageDataModule(L.LightningDataModule):
 
     def _loader(self, split: str) -> DataLoader:
         self.setup()
-        shuffle = split == "train"
-        return DataLoader(
-            self.datasets[split],
-            batch_size=self.batch_size,
-            shuffle=shuffle,
-            generator=torch.Generator().manual_seed(self.seed) if shuffle else None,
-            num_workers=self.num_workers,
-            persistent_workers=self.num_workers > 0,
-            pin_memory=self.pin_memory,
-        )
+        return split_loader(self.datasets[split], self.batch_size, split == "train", self.seed,
+                            self.num_workers, self.pin_memory)
 
     def train_dataloader(self) -> DataLoader:
         """Shuffled (seeded by ``seed``) batches of the training set."""

@@ -28,6 +28,7 @@ from torch.utils.data import DataLoader
 from tqdm import tqdm
 
 from cagelearn.data.composition import SPLITS
+from cagelearn.data.loaders import split_loader
 from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
 from cagelearn.render import OBJECT_IMAGE_SIZE, render_object
@@ -181,16 +182,9 @@ class ObjectImageDataModule(L.LightningDataModule):
 
     def _loader(self, split: str) -> DataLoader:
         self.setup()
-        train = split == "train"
-        return DataLoader(
-            self.images[split],
-            batch_size=self.batch_size,
-            shuffle=train,
-            drop_last=train,  # BatchNorm needs more than one image per batch
-            generator=torch.Generator().manual_seed(self.seed) if train else None,
-            num_workers=self.num_workers,
-            persistent_workers=self.num_workers > 0,
-            pin_memory=self.pin_memory,
+        return split_loader(  # drop_last: BatchNorm needs more than one image per batch
+            self.images[split], self.batch_size, split == "train", self.seed, self.num_workers,
+            self.pin_memory, drop_last=True,
         )
 
     def train_dataloader(self) -> DataLoader:

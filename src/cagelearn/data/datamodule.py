@@ -15,7 +15,6 @@ Batches: ``images`` float32 ``(B, 2, 64, 64)`` and ``targets`` with ``in_cage``,
 
 from __future__ import annotations
 
-import numbers
 from pathlib import Path
 from typing import Any
 
@@ -37,18 +36,13 @@ from cagelearn.data.loaders import split_loader
 from cagelearn.data.schema import LABELLER_CODES
 from cagelearn.data.store import DatasetStore
 from cagelearn.data.torch_dataset import CageDataset
+from cagelearn.validation import check_int
 
 TASKS: tuple[str, ...] = ("mask", "clearance")
 
 _STREAMS = {"objects": 0, "train": 1, "val": 2, "test": 3}
 """Random stream of each use: ``numpy.random.default_rng([seed, _STREAMS[use]])``, so e.g. the
 val / test sets do not change with ``n_objects`` or ``cage_ratio``."""
-
-
-def _check_int(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 class CageDataModule(L.LightningDataModule):
@@ -88,13 +82,13 @@ class CageDataModule(L.LightningDataModule):
             raise ValueError(f"task must be one of {TASKS}, got {task!r}")
         self.root = Path(root)
         self.task = task
-        self.n_objects = None if n_objects is None else _check_int("n_objects", n_objects, 1)
+        self.n_objects = None if n_objects is None else check_int("n_objects", n_objects, 1)
         self.cage_ratio = check_fraction("cage_ratio", cage_ratio)
         self.rotations = bool(rotations)
         self.eval_cage_fraction = check_fraction("eval_cage_fraction", eval_cage_fraction)
-        self.batch_size = _check_int("batch_size", batch_size, 1)
-        self.num_workers = _check_int("num_workers", num_workers, 0)
-        self.seed = _check_int("seed", seed, 0)
+        self.batch_size = check_int("batch_size", batch_size, 1)
+        self.num_workers = check_int("num_workers", num_workers, 0)
+        self.seed = check_int("seed", seed, 0)
         self.pin_memory = bool(pin_memory)
         self.datasets: dict[str, CageDataset] = {}
         self._objects: dict[str, np.ndarray] = {}

@@ -16,7 +16,6 @@ all-white reconstructions. All randomness comes from ``seed``.
 from __future__ import annotations
 
 import math
-import numbers
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +32,7 @@ from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
 from cagelearn.render import OBJECT_IMAGE_SIZE, render_object
 from cagelearn.shapes import iter_library
+from cagelearn.validation import check_int
 
 AUGMENTATIONS = ("rotate", "quarter", "none")
 """``rotate``: a uniform angle in [0, 2 pi) and a mirror; ``quarter``: one of the 8 exact
@@ -40,12 +40,6 @@ symmetries of the square (quarter turns and mirrors); ``none``."""
 
 DEFAULT_LIBRARY_SEED = 1000
 """Seed of the extra library shapes: not a dataset seed, so they are not dataset objects."""
-
-
-def _check_int(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 def render_objects(disks: list[np.ndarray], size: int, desc: str) -> torch.Tensor:
@@ -144,14 +138,14 @@ class ObjectImageDataModule(L.LightningDataModule):
         if augmentation not in AUGMENTATIONS:
             raise ValueError(f"augmentation must be one of {AUGMENTATIONS}, got {augmentation!r}")
         self.root = Path(root)
-        self.library_shapes = _check_int("library_shapes", library_shapes, 0)
-        self.library_seed = _check_int("library_seed", library_seed, 0)
-        self.image_size = _check_int("image_size", image_size, 1)
+        self.library_shapes = check_int("library_shapes", library_shapes, 0)
+        self.library_seed = check_int("library_seed", library_seed, 0)
+        self.image_size = check_int("image_size", image_size, 1)
         self.augmentation = augmentation
         self.invert = bool(invert)
-        self.batch_size = _check_int("batch_size", batch_size, 2)
-        self.num_workers = _check_int("num_workers", num_workers, 0)
-        self.seed = _check_int("seed", seed, 0)
+        self.batch_size = check_int("batch_size", batch_size, 2)
+        self.num_workers = check_int("num_workers", num_workers, 0)
+        self.seed = check_int("seed", seed, 0)
         self.pin_memory = bool(pin_memory)
         self.images: dict[str, torch.Tensor] = {}
         self._counts: dict[str, dict[str, int]] = {}

@@ -20,10 +20,8 @@ see :mod:`cagelearn.data.object_images`), so the model sees both polarities.
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Callable
 from os import PathLike
-from typing import Any
 
 import lightning as L
 import numpy as np
@@ -35,6 +33,7 @@ from torch import nn
 
 from cagelearn.models.nets import count_parameters
 from cagelearn.render import OBJECT_IMAGE_SIZE
+from cagelearn.validation import check_int
 
 N_BLOCKS = 6
 """Residual blocks of the encoder and of the decoder (the paper's six)."""
@@ -47,12 +46,6 @@ RECON_GRID_SIZE = 8
 ACTIVE_VARIANCE = 0.01
 """A latent dimension is *active* when its posterior mean varies by more than this over the
 evaluation set (variance of ``mu``; Burda et al.'s active-unit count)."""
-
-
-def _check_int(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 def block_channels(width: int, max_channels: int) -> list[int]:
@@ -122,12 +115,12 @@ class VAE(nn.Module):
         patch: int = 4,
     ):
         super().__init__()
-        width = _check_int("width", width, 1)
-        self.patch = _check_int("patch", patch, 1)
-        max_channels = _check_int("max_channels", max_channels, width)
-        self.latent_dim = _check_int("latent_dim", latent_dim, 1)
-        fc_dim = _check_int("fc_dim", fc_dim, 1)
-        self.image_size = _check_int("image_size", image_size, 64)
+        width = check_int("width", width, 1)
+        self.patch = check_int("patch", patch, 1)
+        max_channels = check_int("max_channels", max_channels, width)
+        self.latent_dim = check_int("latent_dim", latent_dim, 1)
+        fc_dim = check_int("fc_dim", fc_dim, 1)
+        self.image_size = check_int("image_size", image_size, 64)
         inner_size = self.image_size // (self.patch * 2**N_BLOCKS)
         if inner_size * self.patch * 2**N_BLOCKS != self.image_size:
             raise ValueError(f"image_size must be a multiple of patch * {2**N_BLOCKS} = "
@@ -340,7 +333,7 @@ def load_encoder(
     """
     from cagelearn.checkpoints import load_model  # imports this module: load late
 
-    batch_size = _check_int("batch_size", batch_size, 1)
+    batch_size = check_int("batch_size", batch_size, 1)
     net: VAE = load_model(path, task="vae", device=device).net
     size = net.image_size
 

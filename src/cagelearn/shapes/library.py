@@ -9,7 +9,6 @@ the plausibility check is redrawn from the same stream, so the result stays dete
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Iterator
 
 import numpy as np
@@ -19,6 +18,7 @@ from shapely.geometry.base import BaseGeometry
 from cagelearn.shapes.glyphs import draw_glyph
 from cagelearn.shapes.procedural import FAMILIES, describe_params
 from cagelearn.shapes.record import SIZE_RANGE, ShapeRecord, circumradius, normalize_polygon
+from cagelearn.validation import check_int
 
 GLYPH_FAMILY = "glyph"
 FAMILY_ORDER: tuple[str, ...] = (*FAMILIES, GLYPH_FAMILY)
@@ -32,9 +32,7 @@ _MAX_ATTEMPTS = 20
 
 def as_natural(value: object, name: str) -> int:
     """``value`` as an ``int`` >= 0; ``ValueError`` naming ``name`` otherwise."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
-        raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
-    return int(value)
+    return check_int(name, value, 0)
 
 
 def _draw(family: str, rng: np.random.Generator) -> tuple[BaseGeometry, str]:

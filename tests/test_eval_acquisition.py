@@ -99,3 +99,11 @@ def test_missing_vae_is_a_clear_error(tmp_path):
                   f"task.vae={tmp_path / 'nothing'}")
     assert run.returncode == 1
     assert "no VAE checkpoint" in run.stdout + run.stderr
+
+
+def test_one_metric_without_reranking(tmp_path):
+    run = eval_py(tmp_path, "task.n_queries=1", "task.n_rotations=12", "task.metrics=[hausdorff]",
+                  "task.rerank=[]")
+    assert run.returncode == 0, run.stderr[-3000:]
+    table = json.loads((tmp_path / "results.json").read_text())["table2"]
+    assert set(table) == {"hausdorff"} and table["hausdorff"]["n_queries"] == 1

@@ -206,7 +206,7 @@ class AcquisitionTask:
                     query.disks, known, ranked.cages, options, self.top_objects * self.top_cages))
             if i in shown:
                 figure_rows += [Fig18Row(row, query.id, query.disks,
-                                         found.get(row, found[self.rerank_metric]),
+                                         found[row] if row in found else found[self.rerank_metric],
                                          scores[row][-1]) for row in rows]
         table = {row: summarize(scores[row]) for row in rows}
         files = write_table2(table, context.out_dir / "acquisition_table2")

@@ -9,8 +9,8 @@ vae: ${paths.log_dir}/models/vae_pc_band   # VAE checkpoint or train.py run dir
 rerank: [retrieval, clearance]
 rerank_metric: hamming       # candidates come from this retrieval's closest objects
 rerank_objects: 5
-rerank_cages: 20             # best partial cages per object among the candidates
-threshold: 0.3               # CageMaskNN's C_cage threshold (chosen on the cpu preset's val split)
+rerank_cages: 1              # best partial cages per object among the candidates (val: 1 best)
+threshold: 0.5               # CageMaskNN's C_cage threshold (chosen on the cpu preset's val split)
 top_objects: 5
 top_cages: 5
 n_rotations: 360
@@ -20,3 +20,4 @@ figure_families: [washer, key, hook]
 query: ${query}              # a photo or mask (PNG/JPG): write proposals.json and proposals.png
 photo_metric: vae
 n_proposals: 10
+photo_cages: 20               # a photo's candidates: best cages per closest object

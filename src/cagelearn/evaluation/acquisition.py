@@ -122,6 +122,9 @@ class AcquisitionTask:
         query: a photo or mask (PNG/JPG): propose cages for it instead of Table 2.
         photo_metric: the retrieval used for a photo.
         n_proposals: proposals written for a photo (best first).
+        photo_cages: a photo's candidates: the best ``photo_cages`` partial cages of each of the
+            ``rerank_objects`` closest objects (more than Table 2's re-ranking, so that there
+            are ``n_proposals`` to show).
     """
 
     def __init__(
@@ -132,8 +135,8 @@ class AcquisitionTask:
         rerank: Sequence[str] = ("retrieval", "clearance"),
         rerank_metric: str = "hamming",
         rerank_objects: int = 5,
-        rerank_cages: int = 20,
-        threshold: float = 0.3,
+        rerank_cages: int = 1,
+        threshold: float = 0.5,
         top_objects: int = 5,
         top_cages: int = 5,
         n_rotations: int = DEFAULT_ROTATIONS,
@@ -143,13 +146,14 @@ class AcquisitionTask:
         query: str | None = None,
         photo_metric: str = "vae",
         n_proposals: int = 10,
+        photo_cages: int = 20,
     ) -> None:
         for name, value in (("rerank_metric", rerank_metric), ("photo_metric", photo_metric)):
             if value not in METRICS[:3]:
                 raise ValueError(f"{name} must be one of {METRICS[:3]}, got {value!r}")
         for name, value in (("rerank_objects", rerank_objects), ("rerank_cages", rerank_cages),
                             ("top_objects", top_objects), ("top_cages", top_cages),
-                            ("n_proposals", n_proposals)):
+                            ("n_proposals", n_proposals), ("photo_cages", photo_cages)):
             if not (isinstance(value, int) and value >= 1):
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
         self.n_queries = n_queries
@@ -172,6 +176,7 @@ class AcquisitionTask:
         self.query = query
         self.photo_metric = photo_metric
         self.n_proposals = n_proposals
+        self.photo_cages = photo_cages
 
     def run(self, context: EvalContext) -> dict[str, Any]:
         store = DatasetStore.open(context.data_root)
@@ -231,11 +236,11 @@ class AcquisitionTask:
                          min(len(known), self.rerank_objects), np.random.default_rng(context.seed))
         if self.rerank:
             ranked = rerank(photo.disks, known, found, context.pipeline(self.threshold),
-                            self.rerank_objects, self.rerank_cages, by=self.rerank[0])
+                            self.rerank_objects, self.photo_cages, by=self.rerank[0])
             cages, ranks = ranked.cages, ranked.object_rank
             p_cage, q_pred = ranked.p_cage, ranked.q_cl
         else:
-            cages, ranks = acquired_cages(known, found, self.rerank_objects, self.rerank_cages)
+            cages, ranks = acquired_cages(known, found, self.rerank_objects, self.photo_cages)
             order = np.argsort(~collision_free(photo.disks, known.tool_kinds, cages),
                                kind="stable")
             cages, ranks = cages.take(order), ranks[order]

@@ -12,7 +12,7 @@ import cagelearn.pipeline as pipeline_module
 from cagelearn.checkpoints import load_model, read_checkpoint
 from cagelearn.data.store import DatasetStore
 from cagelearn.datasets import SHIPPED_DATASETS
-from cagelearn.pipeline import NOT_CAGED, CagePipeline, PipelineResult
+from cagelearn.pipeline import NOT_CAGED, SMALL_BATCH, CagePipeline, PipelineResult
 from cagelearn.render import render_scene
 from cagelearn.tools import tools_to_disks
 
@@ -103,6 +103,19 @@ def test_chunks_give_the_results_of_one_call(pipeline, scene, chunk_size):
     for expected, got in zip(whole.evaluate_batch(obj, tools), chunked.evaluate_batch(obj, tools),
                              strict=True):
         np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)  # batch-size kernels
+
+
+def test_small_chunks_run_frozen_copies_with_the_same_outputs(pipeline, scene):
+    obj, tools = scene
+    images = torch.from_numpy(pipeline.render(obj, tools[:5]))
+    small_mask, small_clearance = pipeline._models_for(5)
+    assert isinstance(small_mask, torch.jit.ScriptModule)
+    assert pipeline._models_for(5)[0] is small_mask  # traced once
+    assert pipeline._models_for(SMALL_BATCH + 1) == (pipeline.mask_model, pipeline.clearance_model)
+    with torch.inference_mode():
+        for frozen, eager in ((small_mask, pipeline.mask_model),
+                              (small_clearance, pipeline.clearance_model)):
+            torch.testing.assert_close(frozen(images), eager(images), rtol=1e-5, atol=1e-6)
 
 
 def test_single_evaluations_equal_the_batch(pipeline, scene):

@@ -8,6 +8,7 @@ configuration is in C_cage and, where ``p_cage >= threshold``, the clearance net
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from os import PathLike
@@ -19,10 +20,16 @@ from torch import nn
 
 from cagelearn.checkpoints import load_model
 from cagelearn.geometry import as_disks
+from cagelearn.models.lit import CageLitModule
 from cagelearn.render import NETWORK_INPUT_SIZE, render_disks, render_disks_batch
 
 DEFAULT_CHUNK_SIZE = 256
 """Configurations per network call of :class:`CagePipeline` (see its ``chunk_size``)."""
+
+SMALL_BATCH = 16
+"""Chunks of at most this many configurations run through TorchScript-frozen copies of
+CageLitModules: on tiny batches PyTorch's per-module overhead dominates, and one configuration
+took 1.05 ms through the frozen copies against 1.68 ms eagerly (docs/training.md)."""
 
 NOT_CAGED: float = -1.0
 """``q_cl`` reported where the mask network says the configuration is not in C_cage."""
@@ -36,6 +43,17 @@ class PipelineResult:
     q_cl: float
 
 
+def frozen_copy(model: nn.Module, device: torch.device) -> nn.Module:
+    """A frozen TorchScript trace of a CageLitModule's forward (its net and output transform);
+    any other module is returned as it is."""
+    if not isinstance(model, CageLitModule):
+        return model
+    example = torch.zeros(1, 2, NETWORK_INPUT_SIZE, NETWORK_INPUT_SIZE, device=device)
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", torch.jit.TracerWarning)  # the input-shape check
+        return torch.jit.freeze(torch.jit.trace(model.predictor().eval(), example))
+
+
 class CagePipeline:
     """Mask network, then clearance network, on rendered scenes (see the module docstring).
 
@@ -46,7 +64,11 @@ class CagePipeline:
         device: where the models run.
         chunk_size: configurations rendered and run through the networks at a time. On a CPU,
             chunks of a few hundred stay in cache and run ~1.5x faster than one batch of
-            thousands (docs/models.md).
+            thousands (docs/training.md).
+
+    Chunks of at most :data:`SMALL_BATCH` configurations go through frozen TorchScript copies
+    of the models that are CageLitModules (same outputs), made on first use: build a new
+    pipeline after changing the models' weights.
     """
 
     def __init__(
@@ -66,6 +88,7 @@ class CagePipeline:
         self.mask_model = mask_model.to(self.device).eval()
         self.clearance_model = clearance_model.to(self.device).eval()
         self.threshold = float(threshold)
+        self._small_batch_models: tuple[nn.Module, nn.Module] | None = None
         self._object_key: bytes | None = None
         self._object_image: NDArray[np.float32] | None = None
 
@@ -129,17 +152,29 @@ class CagePipeline:
         with torch.inference_mode():
             for start in range(0, x.shape[0], self.chunk_size):
                 chunk = x[start : start + self.chunk_size]
-                p = self.mask_model(chunk).double().cpu()
+                mask_model, clearance_model = self._models_for(chunk.shape[0])
+                p = mask_model(chunk).double().cpu()
                 p_cage[start : start + chunk.shape[0]] = p
                 caged = p >= self.threshold
                 if bool(caged.all()):
-                    q = self.clearance_model(chunk).double().cpu()
+                    q = clearance_model(chunk).double().cpu()
                     q_cl[start : start + chunk.shape[0]] = q
                 elif bool(caged.any()):
                     rows = torch.nonzero(caged).squeeze(1)
-                    q = self.clearance_model(chunk[rows.to(self.device)]).double().cpu()
+                    q = clearance_model(chunk[rows.to(self.device)]).double().cpu()
                     q_cl[start + rows] = q
         return p_cage.numpy(), q_cl.numpy()
+
+    def _models_for(self, batch: int) -> tuple[nn.Module, nn.Module]:
+        """The (mask, clearance) models to run on a chunk of ``batch`` configurations."""
+        if batch > SMALL_BATCH:
+            return self.mask_model, self.clearance_model
+        if self._small_batch_models is None:
+            self._small_batch_models = (
+                frozen_copy(self.mask_model, self.device),
+                frozen_copy(self.clearance_model, self.device),
+            )
+        return self._small_batch_models
 
     def evaluate_batch(
         self, object_disks: ArrayLike, tool_disks_list: Sequence[ArrayLike]

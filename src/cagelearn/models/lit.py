@@ -21,6 +21,7 @@ import torch
 import torch.nn.functional as F
 from lightning.pytorch.loggers import TensorBoardLogger
 from matplotlib.figure import Figure
+from torch import nn
 
 from cagelearn.metrics import ClearanceMetrics, MaskMetrics, ThresholdCurve
 from cagelearn.models.nets import ARCHS, DEFAULT_WIDTH, build_net, count_parameters
@@ -37,6 +38,32 @@ SAMPLE_GRID_SIZE = 16
 """Inputs of the first evaluation batch shown in the TensorBoard sample grid."""
 
 Batch = tuple[torch.Tensor, dict[str, torch.Tensor]]
+
+
+def raw_outputs(net: nn.Module, images: torch.Tensor, channels_last: bool) -> torch.Tensor:
+    """``net``'s raw outputs ``(B,)`` of images ``(B, 2, 64, 64)`` (in channels-last memory
+    format if ``channels_last``)."""
+    if channels_last:
+        images = images.contiguous(memory_format=torch.channels_last)
+    return net(images)
+
+
+def outputs_from_raw(raw: torch.Tensor, task: str, q_scale: float) -> torch.Tensor:
+    """P(in C_cage) (task ``mask``) or Q_cl in workspace units (``clearance``) of raw outputs."""
+    return torch.sigmoid(raw) if task == "mask" else raw / q_scale
+
+
+class CagePredictor(nn.Module):
+    """A trained net and its output transform: images ``(B, 2, 64, 64)`` -> ``(B,)`` P(in
+    C_cage) or Q_cl, as :meth:`CageLitModule.forward` (see :meth:`CageLitModule.predictor`)."""
+
+    def __init__(self, net: nn.Module, task: str, q_scale: float, channels_last: bool):
+        super().__init__()
+        self.net, self.task, self.q_scale, self.channels_last = net, task, q_scale, channels_last
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return outputs_from_raw(raw_outputs(self.net, images, self.channels_last), self.task,
+                                self.q_scale)
 
 
 class CageLitModule(L.LightningModule):
@@ -100,19 +127,21 @@ class CageLitModule(L.LightningModule):
 
     def raw(self, images: torch.Tensor) -> torch.Tensor:
         """The net's raw outputs ``(B,)``: logits (mask) or ``q_scale * Q_cl`` (clearance)."""
-        if self.hparams.channels_last:
-            images = images.contiguous(memory_format=torch.channels_last)
-        return self.net(images)
+        return raw_outputs(self.net, images, self.hparams.channels_last)
 
     def output_from_raw(self, raw: torch.Tensor) -> torch.Tensor:
         """P(in C_cage) (mask) or Q_cl in workspace units (clearance), ``(B,)``."""
-        if self.hparams.task == "mask":
-            return torch.sigmoid(raw)
-        return raw / self.hparams.q_scale
+        return outputs_from_raw(raw, self.hparams.task, self.hparams.q_scale)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         """P(in C_cage) (mask) or Q_cl in workspace units (clearance) of ``(B, 2, 64, 64)``."""
         return self.output_from_raw(self.raw(images))
+
+    def predictor(self) -> CagePredictor:
+        """``forward`` as a plain module sharing this module's net, without Lightning's state
+        (so ``torch.jit.trace`` can take it)."""
+        return CagePredictor(self.net, self.hparams.task, self.hparams.q_scale,
+                             self.hparams.channels_last)
 
     def label(self, targets: dict[str, torch.Tensor]) -> torch.Tensor:
         """The label ``(B,)`` in output units: ``in_cage`` (mask) or ``q_cl`` (clearance)."""

@@ -51,6 +51,10 @@ def frozen_copy(model: nn.Module, device: torch.device) -> nn.Module:
     example = torch.zeros(1, 2, NETWORK_INPUT_SIZE, NETWORK_INPUT_SIZE, device=device)
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", torch.jit.TracerWarning)  # the input-shape check
+        # Deprecated since PyTorch 2.13 for torch.compile / torch.export, but on this CPU only
+        # the frozen trace cuts the per-call overhead (per network: 0.35 ms traced, 0.96 ms
+        # eager, 0.99 ms exported; docs/training.md).
+        warnings.filterwarnings("ignore", r"`torch\.jit\.", DeprecationWarning)
         return torch.jit.freeze(torch.jit.trace(model.predictor().eval(), example))
 
 

@@ -22,7 +22,7 @@ import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
-from cagelearn.evaluation.context import EvalContext
+from cagelearn.evaluation.context import EvalContext, EvalTask
 from cagelearn.runtime import resolve_num_threads
 
 log = logging.getLogger(__name__)
@@ -36,7 +36,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     num_threads = resolve_num_threads(cfg.num_threads)
     if num_threads is not None:
         torch.set_num_threads(num_threads)
-    task = instantiate(cfg.task, _convert_="all")
+    task: EvalTask = instantiate(cfg.task, _convert_="all")
     context = EvalContext(
         out_dir=Path(cfg.paths.output_dir),
         seed=int(cfg.seed),

@@ -15,7 +15,6 @@ import time
 import numpy as np
 import torch
 
-from benchmarks.timing import median_seconds
 from cagelearn.acquisition.distances import (
     HammingIndex,
     HausdorffIndex,
@@ -27,6 +26,7 @@ from cagelearn.acquisition.retrieval import closest
 from cagelearn.acquisition.views import binarize, query_views
 from cagelearn.data.store import DatasetStore
 from cagelearn.datasets import SHIPPED_DATASETS
+from cagelearn.evaluation.timing import median_seconds
 from cagelearn.geometry import transform_disks
 from cagelearn.render import render_object
 

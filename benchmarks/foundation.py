@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.timing import median_seconds
 from cagelearn.data.schema import LabelArrays
 from cagelearn.data.shards import Shard, write_shard
 from cagelearn.disks import approximate_by_disks
+from cagelearn.evaluation.timing import median_seconds
 from cagelearn.render import render_disks_batch
 from cagelearn.sampling import sample_configurations
 from cagelearn.shapes import generate_library

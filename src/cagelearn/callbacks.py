@@ -10,11 +10,9 @@ import torch
 
 
 def batch_size_of(batch: Any) -> int:
-    """Samples in a batch of :class:`~cagelearn.data.torch_dataset.CageDataset` (``images``
-    first) or in a bare tensor batch."""
-    images = batch["images"] if isinstance(batch, dict) else batch
-    if isinstance(images, (tuple, list)):
-        images = images[0]
+    """Samples in a batch: an ``(images, targets)`` pair of
+    :class:`~cagelearn.data.torch_dataset.CageDataset` or a bare image tensor (the VAE's)."""
+    images = batch[0] if isinstance(batch, (tuple, list)) else batch
     if not isinstance(images, torch.Tensor):
         raise TypeError(f"cannot find the images tensor of a {type(batch).__name__} batch")
     return int(images.shape[0])

@@ -1,5 +1,0 @@
-"""Timing helpers of the benchmarks (they live in :mod:`cagelearn.evaluation.timing`)."""
-
-from cagelearn.evaluation.timing import median_seconds
-
-__all__ = ["median_seconds"]

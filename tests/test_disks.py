@@ -75,6 +75,11 @@ def test_union_area_matches_fine_polygon_union(rows: list[tuple[float, float, fl
     assert union_area(disks) == pytest.approx(buffered_union(disks).area, rel=2e-5)
 
 
+def test_union_area_of_disks_equal_up_to_rounding_is_one_disk() -> None:
+    assert union_area([[0, 0, 1], [0, 1e-139, 1]]) == pytest.approx(np.pi, rel=1e-12)
+    assert union_area([[0, 0, 1], [0, 1e-139, 1], [0, 0, 0.5]]) == pytest.approx(np.pi, rel=1e-12)
+
+
 def test_union_area_rejects_bad_disks() -> None:
     with pytest.raises(ValueError, match="radius"):
         union_area([[0, 0, 0]])

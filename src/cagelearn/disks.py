@@ -113,8 +113,11 @@ def union_area(disks: ArrayLike) -> float:
     d = np.unique(as_disks(disks), axis=0)
     x, y, r = d.T
     dist = np.hypot(x[None, :] - x[:, None], y[None, :] - y[:, None])
-    inside_other = (dist + r[:, None] <= r[None, :]) & ~np.eye(len(d), dtype=bool)
-    d = d[~inside_other.any(axis=1)]
+    inside = (dist + r[:, None] <= r[None, :]) & ~np.eye(len(d), dtype=bool)  # [i, j]: i in j
+    # drop each disk inside another; of disks inside each other (equal up to rounding) keep
+    # the first
+    earlier = np.arange(len(d))[None, :] < np.arange(len(d))[:, None]
+    d = d[~(inside & (~inside.T | earlier)).any(axis=1)]
     x, y, r = d.T
     dx, dy = x[None, :] - x[:, None], y[None, :] - y[:, None]
     dist = np.hypot(dx, dy)

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -38,33 +39,45 @@ def tiny_vae(tmp_path_factory) -> Path:
     return path
 
 
-def test_table2_with_every_metric_and_reranking(tmp_path, tiny_checkpoints, tiny_vae):
+SMALL_BUDGET = "task.budget={n_samples:300,n_verify:6,refine_rounds:1,refine_children:8}"
+
+
+def test_table2_with_every_metric_reranking_and_the_planner(tmp_path, tiny_checkpoints,
+                                                           tiny_vae):
     run = eval_py(tmp_path, *models(tiny_checkpoints), "task.n_queries=2",
-                  "task.n_rotations=24", f"task.vae={tiny_vae}")
+                  "task.n_rotations=24", f"task.vae={tiny_vae}", SMALL_BUDGET)
     assert run.returncode == 0, run.stderr[-3000:]
     results = json.loads((tmp_path / "results.json").read_text())
     table = results["table2"]
     assert set(table) == {"vae", "hausdorff", "hamming", "random", "rerank_retrieval",
-                          "rerank_clearance"}
+                          "rerank_clearance", "planner"}
     for name, row in table.items():
         assert row["n_queries"] == 2
         assert 0 <= row["cage_top1"] <= 100 and 0 <= row["cage_top25"] <= 100
-        if not name.startswith("rerank"):
+        if not name.startswith("rerank") and name != "planner":
             assert 0 <= row["cf_top1"] <= 100 and 0 <= row["cf_top5"] <= 100
+    assert table["planner"]["cage_top1"] == 100.0  # both shipped test objects get a cage
+    vs = results["planner_vs"]
+    assert set(vs) == set(table) - {"planner"}
+    for row in vs.values():
+        assert row["n_objects"] <= 2
+        if row["n_objects"]:
+            assert row["planner_median_q_cl"] is not None and row["planner_missing"] == 0
     assert results["n_known"] > 0 and len(results["queries"]) == 2
     markdown = (tmp_path / "acquisition_table2.md").read_text()
-    assert "| rerank_retrieval | — | — |" in markdown
+    assert "| rerank_retrieval | — | — |" in markdown and "| planner | — | — |" in markdown
+    assert "median Q_cl in C_cage top 1" in markdown
     csv_lines = (tmp_path / "acquisition_table2.csv").read_text().splitlines()
-    assert csv_lines[0].startswith("method,cf_top1") and len(csv_lines) == 7
+    assert csv_lines[0].startswith("method,cf_top1") and len(csv_lines) == 8
     assert (tmp_path / "acquisition_fig18.png").stat().st_size > 10_000
 
 
-def test_photo_proposals(tmp_path, tiny_checkpoints):
-    run = eval_py(tmp_path, *models(tiny_checkpoints), f"query={PHOTO}",
+def test_photo_proposals_by_retrieval(tmp_path, tiny_checkpoints):
+    run = eval_py(tmp_path, *models(tiny_checkpoints), f"query={PHOTO}", "task.proposer=retrieval",
                   "task.photo_metric=hamming", "task.n_rotations=24", "task.n_proposals=4")
     assert run.returncode == 0, run.stderr[-3000:]
     proposals = json.loads((tmp_path / "proposals.json").read_text())
-    assert len(proposals["object_disks"]) > 10
+    assert len(proposals["object_disks"]) > 10 and proposals["proposer"] == "retrieval"
     assert len(proposals["proposals"]) == 4
     first = proposals["proposals"][0]
     assert first["rank"] == 1 and len(first["tool_disks"]) >= 3
@@ -75,12 +88,87 @@ def test_photo_proposals(tmp_path, tiny_checkpoints):
     assert (tmp_path / "proposals.png").stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("problem", ["missing", "pieces"])
+def check_planned(tmp_path: Path, n_expected: int) -> dict:
+    """proposals.json of a planner run: every proposal verified, re-checked by the labeller."""
+    from cagelearn.caging import label
+
+    content = json.loads((tmp_path / "proposals.json").read_text())
+    assert content["proposer"] == "planner" and content["reason"] is None
+    assert len(content["proposals"]) == n_expected
+    obj = np.array(content["object_disks"])
+    for rank, p in enumerate(content["proposals"], start=1):
+        assert p["rank"] == rank and p["verified"] and p["certificate"]["in_cage"]
+        cert = p["certificate"]
+        again = label(obj, np.array(p["tool_disks"]), cells_per_radius=cert["cells_per_radius"])
+        assert again.q_cl == cert["q_cl"] and again.in_cage
+        assert p["robustness"]["n_poses"] == 8
+    assert (tmp_path / "proposals.png").stat().st_size > 10_000
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["n_proposals"] == n_expected and results["best"]["certificate"]["in_cage"]
+    return content
+
+
+def test_photo_proposals_by_the_planner_need_no_networks(tmp_path):
+    run = eval_py(tmp_path, f"query={PHOTO}", "task.n_rotations=24", "task.n_proposals=3",
+                  SMALL_BUDGET, "models.mask=/nonexistent", "models.clearance=/nonexistent")
+    assert run.returncode == 0, run.stderr[-3000:]
+    content = check_planned(tmp_path, 3)
+    assert content["input_frame"]["kind"] == "image" and content["pixels_per_unit"] > 1
+
+
+@pytest.mark.parametrize("suffix", [".json", ".npy"])
+def test_polygon_proposals(tmp_path, suffix):
+    hook = np.array([[0, 0], [30, 0], [30, 30], [22, 30], [22, 8], [8, 8], [8, 20], [0, 20]],
+                    dtype=float)  # a U: tools go inside it
+    path = tmp_path / f"u{suffix}"
+    if suffix == ".json":
+        path.write_text(json.dumps({"polygon": hook.tolist()}))
+    else:
+        np.save(path, hook)
+    run = eval_py(tmp_path / "run", f"query={path}", "task.n_rotations=24",
+                  "task.n_proposals=2", SMALL_BUDGET)
+    assert run.returncode == 0, run.stderr[-3000:]
+    content = check_planned(tmp_path / "run", 2)
+    frame = content["input_frame"]
+    assert frame["kind"] == "polygon" and frame["scale"] == pytest.approx(11 / np.hypot(15, 17),
+                                                                          rel=0.1)
+
+
+def test_no_cage_is_exit_zero_with_a_reason(tmp_path):
+    path = tmp_path / "round.json"
+    path.write_text(json.dumps({"disks": [[0.0, 0.0, 5.0]]}))
+    run = eval_py(tmp_path / "run", f"query={path}", "task.n_rotations=24", SMALL_BUDGET,
+                  "task.tool_kinds=[disk]", "task.n_tools=[1]")
+    assert run.returncode == 0, run.stderr[-3000:]
+    content = json.loads((tmp_path / "run" / "proposals.json").read_text())
+    assert content["proposals"] == [] and "cage" in content["reason"]
+    assert all(not u["verified"] for u in content["unverified"])
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("task.tool_kinds=[spoon]", "unknown tool kind"),
+    ("task.budget={n_samples:-5}", "n_samples"),
+    ("task.keep_units=true", "room for tools"),
+    ("task.screen=psychic", "screen must be one of"),
+])
+def test_bad_planner_settings_exit_one_and_write_nothing(tmp_path, override, message):
+    path = tmp_path / "big.npy"
+    np.save(path, np.array([[0.0, 0.0, 29.0], [5.0, 0.0, 20.0]]))
+    run = eval_py(tmp_path / "run", f"query={path}", override)
+    assert run.returncode == 1
+    assert message in run.stdout + run.stderr
+    assert not (tmp_path / "run" / "proposals.json").exists()
+    assert not (tmp_path / "run" / "results.json").exists()
+
+
+@pytest.mark.parametrize("problem", ["missing", "pieces", "empty"])
 def test_photo_errors_exit_nonzero(tmp_path, problem):
     import cv2
-    import numpy as np
 
     path = tmp_path / "missing.png"
+    if problem == "empty":
+        path = tmp_path / "empty.png"
+        cv2.imwrite(str(path), np.full((60, 80), 230, np.uint8))
     if problem == "pieces":
         image = np.full((60, 80), 230, np.uint8)
         image[10:30, 5:30] = 10
@@ -90,8 +178,9 @@ def test_photo_errors_exit_nonzero(tmp_path, problem):
     run = eval_py(tmp_path / "run", f"query={path}", "task.photo_metric=hamming",
                   "task.rerank=[]")
     assert run.returncode == 1
-    assert ("cannot read image file" if problem == "missing" else "separate pieces") in (
-        run.stdout + run.stderr)
+    expected = {"missing": "does not exist", "pieces": "separate pieces", "empty": "empty"}
+    assert expected[problem] in run.stdout + run.stderr
+    assert not (tmp_path / "run" / "proposals.json").exists()
 
 
 def test_missing_vae_is_a_clear_error(tmp_path):
@@ -103,7 +192,7 @@ def test_missing_vae_is_a_clear_error(tmp_path):
 
 def test_one_metric_without_reranking(tmp_path):
     run = eval_py(tmp_path, "task.n_queries=1", "task.n_rotations=12", "task.metrics=[hausdorff]",
-                  "task.rerank=[]")
+                  "task.rerank=[]", SMALL_BUDGET)
     assert run.returncode == 0, run.stderr[-3000:]
     table = json.loads((tmp_path / "results.json").read_text())["table2"]
-    assert set(table) == {"hausdorff"} and table["hausdorff"]["n_queries"] == 1
+    assert set(table) == {"hausdorff", "planner"} and table["hausdorff"]["n_queries"] == 1

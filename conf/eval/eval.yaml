@@ -11,7 +11,7 @@ data_root: ${paths.data_dir}/pc_band   # the dataset the task draws objects and 
 models:                   # checkpoint files or train.py run directories (best checkpoint used)
   mask: ${paths.log_dir}/models/pc_band/mask
   clearance: ${paths.log_dir}/models/pc_band/clearance
-query: null               # task=acquisition: a photo or mask (PNG/JPG) to propose cages for
+query: null               # task=acquisition: a photo/mask, polygon or disks file to propose cages for
 
 paths:
   root_dir: ${oc.env:PROJECT_ROOT,.}

@@ -17,7 +17,18 @@ n_rotations: 360
 known_split: train
 query_split: test
 figure_families: [washer, key, hook]
-query: ${query}              # a photo or mask (PNG/JPG): write proposals.json and proposals.png
+query: ${query}              # photo/mask (PNG/JPG), polygon or disks (.npy, .json): proposals.json, .png
 photo_metric: vae
 n_proposals: 10
 photo_cages: 20               # a photo's candidates: best cages per closest object
+# The cage planner (docs/planning.md): query=PATH uses it by default; Table 2 gains its row.
+proposer: planner            # planner (search, then verify) | retrieval (the paper's transfer)
+keep_units: false            # polygon / disk queries: true = already in workspace units
+planner: true                # Table 2's planner row (its top 25 from 25 proposals)
+budget: {}                   # PlanBudget fields, e.g. {n_samples: 4000, refine_rounds: 5}
+screen: coarse               # coarse (labeller on a coarse grid) | networks (needs models.*)
+rank_by: quality             # quality (C_cage, lowest Q_cl, margin) | robust (pose noise first)
+robustness_poses: 8          # perturbed object poses per proposal (±1 unit per axis, ±5°)
+tool_kinds: null             # names among the dataset's kinds; null: all of them
+n_tools: [3, 4]
+time_limit_s: null           # optional wall-clock cap per object (the result says if it hit)

@@ -14,13 +14,13 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from cagelearn.disks import approximate_by_disks
 from cagelearn.geometry import Disks
 from cagelearn.shapes import ShapeRecord, shape_from_image
 from cagelearn.shapes.io import mask_to_polygon, silhouette_mask
+from cagelearn.shapes.record import polygon_frame
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,7 @@ class PhotoQuery:
     Attributes:
         record: the normalised object (workspace units).
         disks: its disk approximation ``(N, 3)`` (workspace units).
+        a_e: the approximation's error ``(A_org - A_app) / A_org``.
         image: the image, ``(H, W, 3)`` uint8 RGB.
         origin: ``(col, row)`` pixel coordinates of the workspace origin (the object's centroid).
         pixels_per_unit: image pixels per workspace unit.
@@ -37,6 +38,7 @@ class PhotoQuery:
 
     record: ShapeRecord
     disks: Disks
+    a_e: float
     image: NDArray[np.uint8]
     origin: tuple[float, float]
     pixels_per_unit: float
@@ -55,11 +57,12 @@ def read_photo(path: str | os.PathLike, max_disks: int = 100) -> PhotoQuery:
     bgr = cv2.imread(os.fspath(path), cv2.IMREAD_COLOR)
     gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
     outline = mask_to_polygon(silhouette_mask(gray))  # pixel units, (col, -row)
-    centre = np.array(outline.centroid.coords[0])
-    extent = np.sqrt(np.max(np.sum((shapely.get_coordinates(outline.exterior) - centre) ** 2, 1)))
+    centre, extent = polygon_frame(outline)
+    approximation = approximate_by_disks(record.polygon, max_disks=max_disks)
     return PhotoQuery(
         record=record,
-        disks=approximate_by_disks(record.polygon, max_disks=max_disks).disks,
+        disks=approximation.disks,
+        a_e=float(approximation.a_e),
         image=cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB),
         origin=(float(centre[0]), float(-centre[1])),
         pixels_per_unit=float(extent / record.circumradius),

@@ -12,11 +12,13 @@ from cagelearn.shapes import library_shape
 
 @dataclass(frozen=True)
 class QueryObject:
-    """A novel object: ``id``, shape ``family`` and ``disks`` ``(N, 3)`` at its identity pose."""
+    """A novel object: ``id``, shape ``family``, ``disks`` ``(N, 3)`` at its identity pose and
+    their approximation error ``a_e``."""
 
     id: str
     family: str
     disks: Disks
+    a_e: float = 0.0
 
 
 def novel_queries(store: DatasetStore, n_queries: int | None = None, split: str = "test"
@@ -25,7 +27,7 @@ def novel_queries(store: DatasetStore, n_queries: int | None = None, split: str 
     dataset order, then library shapes the dataset does not hold (objects ``n_objects``,
     ``n_objects + 1``, ... of the library seed the dataset was generated from), approximated by
     disks like the dataset's."""
-    split_objects = [QueryObject(r.id, r.family, r.disks) for r in store.objects
+    split_objects = [QueryObject(r.id, r.family, r.disks, r.a_e) for r in store.objects
                      if r.split == split]
     n = len(split_objects) if n_queries is None else int(n_queries)
     if n < 1:
@@ -38,6 +40,7 @@ def novel_queries(store: DatasetStore, n_queries: int | None = None, split: str 
     max_disks = int(params.get("max_disks", 100))
     for index in range(start, start + n - len(queries)):
         shape = library_shape(seed, index)
-        disks = approximate_by_disks(shape.polygon, max_disks=max_disks).disks
-        queries.append(QueryObject(shape.id, shape.family, disks))
+        approximation = approximate_by_disks(shape.polygon, max_disks=max_disks)
+        queries.append(QueryObject(shape.id, shape.family, approximation.disks,
+                                   float(approximation.a_e)))
     return queries

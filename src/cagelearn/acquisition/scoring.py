@@ -88,7 +88,8 @@ def summarize(scores: Sequence[QueryScores]) -> dict[str, float]:
     """Table 2's row of many queries: ``cf_top1``, ``cf_top5``, ``cage_top1``, ``cage_top25``
     (percentages; the in-C_cage ones over all top-1 / top-25 cages), ``qcl_top1``,
     ``qcl_top25`` (mean Q_cl of the collision-free ones, the paper's reading), ``qcl_cage_top1``,
-    ``qcl_cage_top25`` (mean Q_cl of those in C_cage) and ``n_queries``."""
+    ``qcl_cage_top25`` (mean Q_cl of those in C_cage), ``qcl_cage_top1_median`` and
+    ``n_queries``. A query with no cage proposed counts as not in C_cage and has no Q_cl."""
     if not scores:
         raise ValueError("summarize needs at least one query's scores")
     row: dict[str, float] = {
@@ -100,8 +101,11 @@ def summarize(scores: Sequence[QueryScores]) -> dict[str, float]:
         in_cage = np.concatenate([o.in_cage for o in outcomes])
         free = ~np.concatenate([o.collision for o in outcomes])
         q_cl = np.concatenate([o.q_cl for o in outcomes])
+        measured = free & np.isfinite(q_cl)  # NaN: no cage was proposed
         row[f"cage_{name}"] = 100 * _mean(in_cage.astype(float))
-        row[f"qcl_{name}"] = _mean(q_cl[free])
+        row[f"qcl_{name}"] = _mean(q_cl[measured])
         row[f"qcl_cage_{name}"] = _mean(q_cl[in_cage])
+    caged_top1 = np.concatenate([s.top1.q_cl[s.top1.in_cage] for s in scores])
+    row["qcl_cage_top1_median"] = float(np.median(caged_top1)) if caged_top1.size else float("nan")
     row["n_queries"] = len(scores)
     return row

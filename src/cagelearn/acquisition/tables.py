@@ -15,6 +15,7 @@ TABLE2_COLUMNS: tuple[tuple[str, str], ...] = (
     ("cage_top25", "in C_cage top 25 (%)"),
     ("qcl_top25", "Q_cl top 25"),
     ("qcl_cage_top1", "Q_cl in C_cage top 1"),
+    ("qcl_cage_top1_median", "median Q_cl in C_cage top 1"),
     ("qcl_cage_top25", "Q_cl in C_cage top 25"),
 )
 """Table 2's columns: key of :func:`cagelearn.acquisition.scoring.summarize`, header."""
@@ -41,10 +42,11 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
 def write_table2(rows: Mapping[str, Mapping[str, float]], stem: Path) -> list[Path]:
     """Table 2 (one row per method) to ``stem.md`` and ``stem.csv``; returns the paths."""
     header = ["method", *(title for _, title in TABLE2_COLUMNS), "queries"]
-    cells = [[name, *(_cell(row[key], key) for key, _ in TABLE2_COLUMNS), str(row["n_queries"])]
+    cells = [[name, *(_cell(row.get(key), key) for key, _ in TABLE2_COLUMNS),
+              str(row["n_queries"])]
              for name, row in rows.items()]
     keys = ["method", *(key for key, _ in TABLE2_COLUMNS), "n_queries"]
-    values = [[name, *(row[k] for k in keys[1:])] for name, row in rows.items()]
+    values = [[name, *(row.get(k, float("nan")) for k in keys[1:])] for name, row in rows.items()]
     return _write(stem, markdown_table(header, cells), keys, values)
 
 

@@ -275,23 +275,23 @@ def _group_disks(centres: NDArray[np.float64], max_size: int) -> tuple[NDArray, 
     return order, starts
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, nogil=True, inline="always")
 def _column_key(i: int, j: int) -> int:
     return ((i + _KEY_OFFSET) << _KEY_BITS) | (j + _KEY_OFFSET)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, nogil=True, inline="always")
 def _node_key(i: int, j: int, k: int) -> int:
     return (_column_key(i, j) << _KEY_BITS) | k
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, nogil=True, inline="always")
 def _hash(key: int, mask: int) -> int:
     """Fibonacci hashing (multiplier 0x9E3779B97F4A7C15 as int64, wrapping): bits 32.. of key*C."""
     return ((key * np.int64(-7046029254386353131)) >> 32) & mask
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _column_slot(col_keys, column, mask) -> int:
     """Slot of ``column`` (an ``(i, j)`` key) in the open-addressing table, or its empty slot."""
     slot = _hash(column, mask)
@@ -300,7 +300,7 @@ def _column_slot(col_keys, column, mask) -> int:
     return slot
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _column_row(col_keys, col_rows, column, n_columns):
     """Row of the theta bitset of ``column``, adding it as row ``n_columns`` if new.
 
@@ -314,7 +314,7 @@ def _column_row(col_keys, col_rows, column, n_columns):
     return col_rows[slot], n_columns
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _grow_columns(col_keys, col_rows):
     """The same column table in twice the capacity."""
     keys = np.full(2 * col_keys.shape[0], _EMPTY, dtype=np.int64)
@@ -326,13 +326,13 @@ def _grow_columns(col_keys, col_rows):
     return keys, rows
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, nogil=True, inline="always")
 def _above(pa, sa, pb, sb) -> bool:
     """Heap order: by value, ties broken by escape score."""
     return pa > pb or (pa == pb and sa > sb)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _heap_push(val, score, key, pair, n, v, s, kk, pp) -> None:
     i = n
     while i > 0:
@@ -344,7 +344,7 @@ def _heap_push(val, score, key, pair, n, v, s, kk, pp) -> None:
     val[i], score[i], key[i], pair[i] = v, s, kk, pp
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _heap_pop_root(val, score, key, pair, n) -> None:
     """Remove the root of a heap of ``n`` entries (the caller reads it first)."""
     n -= 1
@@ -363,14 +363,14 @@ def _heap_pop_root(val, score, key, pair, n) -> None:
     val[i], score[i], key[i], pair[i] = v, s, kk, pp
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _grow(a):
     out = np.empty(2 * a.shape[0], dtype=a.dtype)
     out[: a.shape[0]] = a
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _clearance_at(tx, ty, k, rot_x, rot_y, radii, gx, gy, gr, gstarts, rho_obj, tools, cap, hint):
     """Exact clearance of the object at node ``(tx, ty, k)``, or ``cap`` if it is ``>= cap``.
 
@@ -411,7 +411,7 @@ def _clearance_at(tx, ty, k, rot_x, rot_y, radii, gx, gy, gr, gstarts, rho_obj, 
     return best, best_pair
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _escape_score(tx, ty, k, support, dir_x, dir_y, tool_support):
     """Largest gap, over the escape directions, between the object and all tools behind it."""
     score = -np.inf
@@ -421,7 +421,7 @@ def _escape_score(tx, ty, k, support, dir_x, dir_y, tool_support):
     return score
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _widest_escape(
     rot_x, rot_y, radii, gx, gy, gr, gstarts, rho_obj, support, dir_x, dir_y, tools, step, cap
 ):

@@ -3,7 +3,6 @@ with network re-ranking, or for a photo (``query=PATH``, Fig. 21). See docs/acqu
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Sequence
 from pathlib import Path
@@ -12,9 +11,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from cagelearn.acquisition.figures import Fig18Row, fig18, fig21, verdict
+from cagelearn.acquisition.figures import Fig18Row, fig18, verdict
 from cagelearn.acquisition.known import Cages, KnownSet, known_set
-from cagelearn.acquisition.photo import read_photo
 from cagelearn.acquisition.queries import QueryObject, novel_queries
 from cagelearn.acquisition.rerank import ORDERS, rerank
 from cagelearn.acquisition.retrieval import (
@@ -33,16 +31,31 @@ from cagelearn.acquisition.scoring import (
     summarize,
 )
 from cagelearn.acquisition.tables import write_table2
-from cagelearn.acquisition.transfer import collision_free, judge, tool_disk_list
+from cagelearn.acquisition.transfer import CageOutcome, collision_free, judge, tool_disk_list
 from cagelearn.acquisition.views import DEFAULT_ROTATIONS, QueryViews, query_views
 from cagelearn.data.store import DatasetStore
 from cagelearn.evaluation.context import EvalContext, resolve_checkpoint
+from cagelearn.evaluation.proposals import (
+    proposals_figure,
+    query_header,
+    write_json_atomically,
+    write_plan,
+)
+from cagelearn.planning import PlanBudget, PlanResult, TransferSource, plan_cages
+from cagelearn.planning.inputs import ObjectQuery, read_query
 from cagelearn.plotting.io import save_figure
+from cagelearn.tools import ToolKind
 
 log = logging.getLogger(__name__)
 
 RERANK_ROW = "rerank_{}"
 """Table 2's rows of the network re-ranking, one per candidate order."""
+
+PLANNER_ROW = "planner"
+"""Table 2's row of the cage planner (search around the query, then verify)."""
+
+PROPOSERS = ("planner", "retrieval")
+"""What proposes cages for a ``query`` file: the planner, or the paper's retrieval alone."""
 
 TRAIN_VAE = "python train.py model=vae hydra.run.dir=outputs/models/vae_pc_band"
 """The command that trains the default VAE of the acquisition tasks (docs/vae.md)."""
@@ -111,7 +124,8 @@ class AcquisitionTask:
         rerank: the network re-ranking's candidate orders (``clearance``, ``retrieval``; see
             :mod:`cagelearn.acquisition.rerank`), one row each (needs ``models.mask`` and
             ``models.clearance``); empty: none. The first also orders a photo's proposals.
-        rerank_metric: the retrieval whose objects the re-ranking candidates come from.
+        rerank_metric: the retrieval whose objects the re-ranking candidates (and the
+            planner's transferred cages) come from.
         rerank_objects, rerank_cages: candidates = the best ``rerank_cages`` partial cages of
             each of the ``rerank_objects`` closest objects.
         threshold: the mask network's C_cage threshold in the re-ranking.
@@ -122,9 +136,21 @@ class AcquisitionTask:
         query: a photo or mask (PNG/JPG): propose cages for it instead of Table 2.
         photo_metric: the retrieval used for a photo.
         n_proposals: proposals written for a photo (best first).
-        photo_cages: a photo's candidates: the best ``photo_cages`` partial cages of each of the
-            ``rerank_objects`` closest objects (more than Table 2's re-ranking, so that there
-            are ``n_proposals`` to show).
+        photo_cages: with ``proposer=retrieval``, a query's candidates: the best
+            ``photo_cages`` partial cages of each of the ``rerank_objects`` closest objects.
+        proposer: what proposes cages for ``query``: ``planner`` (search and verify,
+            :mod:`cagelearn.planning`) or ``retrieval`` (the paper's transfer, re-ranked by the
+            networks when ``rerank`` is set).
+        keep_units: take a polygon or disk ``query`` in workspace units as it is (default:
+            normalise it like a photo).
+        planner: Table 2 gains the planner's row (its top 25 from 25 proposals).
+        budget: the planner's :class:`~cagelearn.planning.PlanBudget` fields.
+        screen: the planner's screen, ``coarse`` (labeller) or ``networks``.
+        rank_by: the planner's order, ``quality`` or ``robust``.
+        robustness_poses: perturbed object poses per planner proposal.
+        tool_kinds: names of the tool kinds the planner may use (default: the dataset's).
+        n_tools: the numbers of tools a planned cage may have.
+        time_limit_s: the planner's optional wall-clock cap per object.
     """
 
     def __init__(
@@ -147,6 +173,16 @@ class AcquisitionTask:
         photo_metric: str = "vae",
         n_proposals: int = 10,
         photo_cages: int = 20,
+        proposer: str = "planner",
+        keep_units: bool = False,
+        planner: bool = True,
+        budget: dict[str, Any] | None = None,
+        screen: str = "coarse",
+        rank_by: str = "quality",
+        robustness_poses: int = 8,
+        tool_kinds: Sequence[str] | None = None,
+        n_tools: Sequence[int] = (3, 4),
+        time_limit_s: float | None = None,
     ) -> None:
         for name, value in (("rerank_metric", rerank_metric), ("photo_metric", photo_metric)):
             if value not in METRICS[:3]:
@@ -177,12 +213,40 @@ class AcquisitionTask:
         self.photo_metric = photo_metric
         self.n_proposals = n_proposals
         self.photo_cages = photo_cages
+        if proposer not in PROPOSERS:
+            raise ValueError(f"proposer must be one of {PROPOSERS}, got {proposer!r}")
+        self.proposer = proposer
+        self.keep_units = bool(keep_units)
+        self.planner = bool(planner)
+        self.budget = PlanBudget(**dict(budget or {}))
+        self.planner_options = {"screen": screen, "rank_by": rank_by,
+                                "robustness_poses": robustness_poses, "n_tools": tuple(n_tools),
+                                "time_limit_s": time_limit_s}
+        self.tool_kinds = None if tool_kinds is None else list(tool_kinds)
+
+    def _kinds(self, known: KnownSet) -> tuple[ToolKind, ...]:
+        """The planner's tool kinds: ``tool_kinds`` by name among the dataset's."""
+        if self.tool_kinds is None:
+            return known.tool_kinds
+        by_name = {k.name: k for k in known.tool_kinds}
+        unknown = [n for n in self.tool_kinds if n not in by_name]
+        if unknown or not self.tool_kinds:
+            raise ValueError(f"unknown tool kind(s) {unknown or self.tool_kinds}; the dataset "
+                             f"has {sorted(by_name)}")
+        return tuple(by_name[n] for n in self.tool_kinds)
+
+    def _plan(self, disks: np.ndarray, a_e: float, n_proposals: int, seed: int,
+              source: TransferSource, kinds: Sequence[ToolKind], options: dict[str, Any],
+              pipeline: Any = None) -> PlanResult:
+        return plan_cages(disks, tool_kinds=kinds, n_proposals=n_proposals, budget=self.budget,
+                          seed=seed, pipeline=pipeline, known=source, a_e=a_e,
+                          labeller_options=options, **self.planner_options)
 
     def run(self, context: EvalContext) -> dict[str, Any]:
         store = DatasetStore.open(context.data_root)
         known = known_set(store, self.known_split)
         if self.query is not None:
-            return self._photo(context, store, known)
+            return self._query(context, store, known)
         return self._table(context, store, known)
 
     def _table(self, context: EvalContext, store: DatasetStore, known: KnownSet
@@ -193,8 +257,13 @@ class AcquisitionTask:
         pipeline = context.pipeline(self.threshold) if self.rerank else None
         options = labeller_options(store)
         k = min(len(known), max(self.top_objects, self.rerank_objects))
-        rows = self.metrics + [RERANK_ROW.format(order) for order in self.rerank]
+        rows = (self.metrics + [RERANK_ROW.format(order) for order in self.rerank]
+                + ([PLANNER_ROW] if self.planner else []))
+        source = TransferSource(known, metrics.get(self.rerank_metric) or "hamming",
+                                self.n_rotations) if self.planner else None
+        kinds = self._kinds(known)
         scores: dict[str, list[QueryScores]] = {row: [] for row in rows}
+        plan_seconds: list[float] = []
         shown = set(pick_figure_queries(queries, self.figure_families))
         figure_rows: list[Fig18Row] = []
         for i, query in enumerate(tqdm(queries, desc="acquisition", unit="query")):
@@ -209,6 +278,12 @@ class AcquisitionTask:
                                 self.rerank_objects, self.rerank_cages, by=order)
                 scores[RERANK_ROW.format(order)].append(score_ranked(
                     query.disks, known, ranked.cages, options, self.top_objects * self.top_cages))
+            if self.planner:
+                plan = self._plan(query.disks, query.a_e, self.top_objects * self.top_cages,
+                                  context.seed, source, kinds, options)
+                plan_seconds.append(plan.stats.seconds["total"])
+                scores[PLANNER_ROW].append(plan_scores(plan, kinds))
+                found[PLANNER_ROW] = NO_RETRIEVAL
             if i in shown:
                 figure_rows += [Fig18Row(row, query.id, query.disks,
                                          found[row] if row in found else found[self.rerank_metric],
@@ -219,7 +294,12 @@ class AcquisitionTask:
                                  context.out_dir / "acquisition_fig18.png"))
         log.info("Table 2 (%d queries, %d known objects):\n%s", len(queries), len(known),
                  files[0].read_text())
+        result: dict[str, Any] = {}
+        if self.planner:
+            result["planner_vs"] = planner_vs(scores, PLANNER_ROW)
+            result["planner_seconds_median"] = float(np.median(plan_seconds))
         return {
+            **result,
             "table2": table,
             "n_queries": len(queries),
             "n_known": len(known),
@@ -227,37 +307,55 @@ class AcquisitionTask:
             "files": [str(f.relative_to(context.out_dir)) for f in files],
         }
 
-    def _photo(self, context: EvalContext, store: DatasetStore, known: KnownSet
+    def _query(self, context: EvalContext, store: DatasetStore, known: KnownSet
                ) -> dict[str, Any]:
-        photo = read_photo(self.query)
+        """Proposals for the object in the ``query`` file (planner or retrieval)."""
+        query = read_query(self.query, keep_units=self.keep_units)
+        if self.proposer == "retrieval":
+            return self._retrieval_proposals(context, store, known, query)
+        metric = load_metrics([self.rerank_metric], known, self.vae, context.device)
+        source = TransferSource(known, metric[self.rerank_metric], self.n_rotations)
+        pipeline = (context.pipeline(self.threshold)
+                    if self.planner_options["screen"] == "networks" else None)
+        plan = self._plan(query.disks, query.a_e, self.n_proposals, context.seed, source,
+                          self._kinds(known), labeller_options(store), pipeline)
+        settings = {**self.planner_options, "budget": dict(self.budget.__dict__),
+                    "transfer_metric": self.rerank_metric,
+                    "n_tools": list(self.planner_options["n_tools"])}
+        summary = write_plan(context.out_dir, query, plan, settings)
+        log.info("%d verified proposals for %s (%s)", summary["n_proposals"], self.query,
+                 plan.reason or f"best Q_cl {plan.best.certificate.q_cl:.3f}")
+        return summary
+
+    def _retrieval_proposals(self, context: EvalContext, store: DatasetStore, known: KnownSet,
+                             query: ObjectQuery) -> dict[str, Any]:
+        """The paper's proposals: retrieved cages, transferred (re-ranked by the networks when
+        ``rerank`` is set), judged by the labeller but not searched for."""
         metric = load_metrics([self.photo_metric], known, self.vae, context.device)
-        views = query_views(photo.disks, n_rotations=self.n_rotations)
+        views = query_views(query.disks, n_rotations=self.n_rotations)
         found = retrieve(metric[self.photo_metric], views, len(known),
                          min(len(known), self.rerank_objects), np.random.default_rng(context.seed))
         if self.rerank:
-            ranked = rerank(photo.disks, known, found, context.pipeline(self.threshold),
+            ranked = rerank(query.disks, known, found, context.pipeline(self.threshold),
                             self.rerank_objects, self.photo_cages, by=self.rerank[0])
             cages, ranks = ranked.cages, ranked.object_rank
             p_cage, q_pred = ranked.p_cage, ranked.q_cl
         else:
             cages, ranks = acquired_cages(known, found, self.rerank_objects, self.photo_cages)
-            order = np.argsort(~collision_free(photo.disks, known.tool_kinds, cages),
+            order = np.argsort(~collision_free(query.disks, known.tool_kinds, cages),
                                kind="stable")
             cages, ranks = cages.take(order), ranks[order]
             p_cage = q_pred = np.full(len(cages), np.nan)
         top = cages.take(slice(0, self.n_proposals))
-        outcome = judge(photo.disks, known.tool_kinds, top, **labeller_options(store))
+        outcome = judge(query.disks, known.tool_kinds, top, **labeller_options(store))
         tools = tool_disk_list(known.tool_kinds, top)
         proposals = [
             _proposal(i, tools[i], top, outcome, known, found, int(ranks[i]), p_cage[i],
                       q_pred[i]) for i in range(len(top))
         ]
         result = {
-            "image": str(self.query),
-            "units": "workspace units; pixel (col, row) = origin_px + (x, -y) * pixels_per_unit",
-            "origin_px": list(photo.origin),
-            "pixels_per_unit": photo.pixels_per_unit,
-            "object_disks": photo.disks.tolist(),
+            **query_header(query),
+            "proposer": "retrieval",
             "metric": self.photo_metric,
             "order": self.rerank[0] if self.rerank else "retrieval, collision-free first",
             "retrieved": [{"id": known.ids[o], "distance": float(d),
@@ -266,17 +364,67 @@ class AcquisitionTask:
                                              strict=True)],
             "proposals": proposals,
         }
-        path = context.out_dir / "proposals.json"
-        path.write_text(json.dumps(result, indent=2) + "\n")
+        path = write_json_atomically(context.out_dir / "proposals.json", result)
         captions = [f"#{i + 1}: {verdict(outcome, i)}" for i in range(min(3, len(top)))]
-        figure = save_figure(fig21(photo, tools[:3], captions), context.out_dir / "proposals.png")
+        figure = save_figure(proposals_figure(query, tools[:3], captions),
+                             context.out_dir / "proposals.png")
         log.info("%d proposals for %s: %s, %s", len(proposals), self.query, path, figure)
         return {
-            "image": str(self.query),
+            "query": str(self.query),
+            "proposer": "retrieval",
             "n_proposals": len(proposals),
             "best": proposals[0] if proposals else None,
             "files": [path.name, figure.name],
         }
+
+
+NO_RETRIEVAL = Retrieval(np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
+"""The planner's row of Fig. 18 shows no retrieved objects."""
+
+
+def plan_scores(plan: PlanResult, kinds: Sequence[ToolKind]) -> QueryScores:
+    """Table 2's measurements of the planner on one query: its proposals' certificates (the
+    labeller at the dataset's resolution); no proposal counts as not in C_cage, with no Q_cl.
+    The collision-free columns do not apply (every candidate is collision-free): NaN."""
+    certs = [p.certificate for p in plan.proposals]
+    if certs:
+        top25 = CageOutcome(np.array([c.in_cage for c in certs]),
+                            np.array([c.collision for c in certs]),
+                            np.array([c.q_cl for c in certs]), np.array([c.eps_col for c in certs]))
+    else:
+        top25 = CageOutcome(np.zeros(1, bool), np.zeros(1, bool), np.full(1, np.nan),
+                            np.full(1, np.nan))
+    kind_ids = np.full((len(plan.proposals), 4), -1, dtype=np.int64)
+    poses = np.zeros((len(plan.proposals), 4, 3))
+    index = {k.name: j for j, k in enumerate(kinds)}
+    for row, p in enumerate(plan.proposals):
+        kind_ids[row, : len(p.tool_kinds)] = [index[name] for name in p.tool_kinds]
+        poses[row, : len(p.tool_kinds)] = p.tool_poses
+    cages = Cages(kind_ids, poses, top25.q_cl[: len(plan.proposals)],
+                  top25.eps_col[: len(plan.proposals)])
+    return QueryScores(cf_top1=float("nan"), cf_top5=float("nan"),
+                       top1=top25.take(slice(0, 1)), top25=top25, cages=cages)
+
+
+def planner_vs(scores: dict[str, list[QueryScores]], planner_row: str) -> dict[str, Any]:
+    """For each other row: on the queries where its top-1 cage is in C_cage, how many there
+    are, its median top-1 Q_cl and the planner's median top-1 Q_cl on the same queries (the
+    planner's top 1 is a verified cage or, where it found none, missing: counted apart)."""
+    planner = scores[planner_row]
+    out: dict[str, Any] = {}
+    for row, row_scores in scores.items():
+        if row == planner_row:
+            continue
+        hits = [i for i, s in enumerate(row_scores) if bool(s.top1.in_cage[0])]
+        theirs = [float(row_scores[i].top1.q_cl[0]) for i in hits]
+        ours = [float(planner[i].top1.q_cl[0]) for i in hits if bool(planner[i].top1.in_cage[0])]
+        out[row] = {
+            "n_objects": len(hits),
+            "row_median_q_cl": float(np.median(theirs)) if theirs else None,
+            "planner_median_q_cl": float(np.median(ours)) if ours else None,
+            "planner_missing": len(hits) - len(ours),
+        }
+    return out
 
 
 def _proposal(i: int, tools: np.ndarray, cages: Cages, outcome, known: KnownSet,

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.geometry.polygon import orient
@@ -87,6 +88,14 @@ def circumradius(polygon: Polygon) -> float:
     return float(np.sqrt(np.max(np.einsum("ij,ij->i", xy, xy))))
 
 
+def polygon_frame(polygon: Polygon) -> tuple[NDArray[np.float64], float]:
+    """The frame normalisation uses: the area centroid ``(2,)`` and the largest distance from it
+    to the exterior (the polygon's units)."""
+    centre = np.array(polygon.centroid.coords[0])
+    extent = np.sqrt(np.max(np.sum((shapely.get_coordinates(polygon.exterior) - centre) ** 2, 1)))
+    return centre, float(extent)
+
+
 def normalize_polygon(polygon: BaseGeometry, circumradius: float, rotation: float = 0.0) -> Polygon:
     """Centre ``polygon`` on its area centroid, turn it and scale it to ``circumradius``.
 
@@ -102,8 +111,7 @@ def normalize_polygon(polygon: BaseGeometry, circumradius: float, rotation: floa
     if not (np.isfinite(circumradius) and circumradius > 0):
         raise ValueError(f"circumradius must be a finite number > 0, got {circumradius}")
     shape = as_single_polygon(polygon)
-    centre = np.array(shape.centroid.coords[0])
-    extent = np.sqrt(np.max(np.sum((shapely.get_coordinates(shape.exterior) - centre) ** 2, 1)))
+    centre, extent = polygon_frame(shape)
     c, s = np.cos(rotation), np.sin(rotation)
     matrix = np.array([[c, s], [-s, c]]) * (circumradius / extent)  # row-vector form: xy @ M
     placed = shapely.transform(shape, lambda xy: (xy - centre) @ matrix)

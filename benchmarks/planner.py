@@ -1,0 +1,244 @@
+"""``python -m benchmarks.planner``: the cage planner on held-out objects, and what learning adds.
+
+Object sets (``--sets``):
+
+* ``shipped``: the test split of ``data/pc_band`` (8 objects);
+* ``cpu``: the test split of the ``cpu`` preset (``outputs/datasets/pc_band-cpu``, 30 objects);
+* ``real``: ``data/real_shapes`` (drawings and glyphs from outside the procedural families,
+  read from their PNGs like ``eval.py task=acquisition query=PNG`` does).
+
+Modes (``--modes``), each with the known objects of the set's dataset as transfer seeds (the
+shipped data's for ``real``):
+
+* ``labeller``: the planner with its coarse-labeller screen (the default);
+* ``networks``: the planner with the networks as the screen (``--mask``, ``--clearance``);
+* ``networks_x2``: the same with twice the samples (the networks score faster than the screen
+  labels, so this is closer to matched wall time);
+* ``retrieval``: the paper's Hamming retrieval, top-1 transferred cage judged by the labeller.
+
+Per object: whether the top 1 is in C_cage, its Q_cl, its robustness, the wall time to the top 1
+with its robustness figure, the whole plan's time, the time to the first verified cage and the
+candidates scored per second. Medians per set and mode go to a Markdown table and JSON
+(``--out``); the real shapes' top proposals to a figure. The first call's numba compile time is
+measured apart, on a warm-up object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from cagelearn.acquisition.known import known_set
+from cagelearn.acquisition.retrieval import closest
+from cagelearn.acquisition.scoring import acquired_cages
+from cagelearn.acquisition.transfer import judge
+from cagelearn.acquisition.views import query_views
+from cagelearn.data.store import DatasetStore
+from cagelearn.datasets import SHIPPED_DATASETS
+from cagelearn.evaluation.context import resolve_checkpoint
+from cagelearn.geometry import Disks
+from cagelearn.pipeline import CagePipeline
+from cagelearn.planning import PlanBudget, TransferSource, plan_cages
+from cagelearn.planning.inputs import read_query
+from cagelearn.plotting.io import save_figure
+from cagelearn.plotting.scene import draw_scene
+
+REAL_SHAPES = Path("data/real_shapes")
+CPU_PRESET = Path("outputs/datasets/pc_band-cpu")
+MODES = ("labeller", "networks", "networks_x2", "retrieval")
+
+
+@dataclass(frozen=True)
+class Target:
+    """One object to plan for."""
+
+    id: str
+    disks: Disks
+    a_e: float
+
+
+def targets(name: str, n_max: int | None) -> tuple[list[Target], DatasetStore]:
+    """The objects of set ``name`` and the dataset whose known objects seed them."""
+    if name == "real":
+        manifest = json.loads((REAL_SHAPES / "manifest.json").read_text())
+        found = []
+        for entry in manifest["objects"]:
+            query = read_query(REAL_SHAPES / entry["file"])
+            found.append(Target(entry["id"], query.disks, query.a_e))
+        return found[:n_max], DatasetStore.open(SHIPPED_DATASETS["pc_band"])
+    root = SHIPPED_DATASETS["pc_band"] if name == "shipped" else CPU_PRESET
+    store = DatasetStore.open(root)
+    found = [Target(r.id, r.disks, r.a_e) for r in store.objects if r.split == "test"]
+    return found[:n_max], store
+
+
+def run_planner(target: Target, store: DatasetStore, source: TransferSource, budget: PlanBudget,
+                pipeline: CagePipeline | None, seed: int) -> dict[str, Any]:
+    """One plan, as a row of measurements."""
+    start = time.perf_counter()
+    result = plan_cages(target.disks, tool_kinds=store.tool_kinds, known=source, a_e=target.a_e,
+                        labeller_options=store.manifest.params["labeller_options"],
+                        budget=budget, seed=seed, pipeline=pipeline,
+                        screen="networks" if pipeline is not None else "coarse")
+    wall = time.perf_counter() - start
+    best, stats = result.best, result.stats
+    return {
+        "id": target.id,
+        "found": best is not None,
+        "q_cl": best.certificate.q_cl if best else None,
+        "robust_fraction": best.robustness.fraction_in_cage if best else None,
+        "seconds_top1": stats.seconds_to_top1 if best else wall,
+        "seconds_total": wall,
+        "seconds_first_cage": stats.seconds_to_first_cage,
+        "candidates_per_s": stats.n_candidates / max(stats.seconds.get("screen", wall), 1e-9),
+        "n_candidates": stats.n_candidates,
+        "n_verified": stats.n_verified,
+        "provenance": best.provenance.kind if best else None,
+        "tools": best.tool_disks.tolist() if best else None,
+    }
+
+
+def run_retrieval(target: Target, store: DatasetStore, source: TransferSource) -> dict[str, Any]:
+    """The Hamming retrieval's top-1 transferred cage, judged by the labeller."""
+    start = time.perf_counter()
+    views = query_views(target.disks, n_rotations=source.n_rotations)
+    found = closest(source.metric.distances(views), views.angles, 1)
+    cages, _ = acquired_cages(source.known, found, 1, 1)
+    outcome = judge(target.disks, source.known.tool_kinds, cages,
+                    **store.manifest.params["labeller_options"])
+    wall = time.perf_counter() - start
+    caged = bool(outcome.in_cage[0])
+    return {"id": target.id, "found": caged, "q_cl": float(outcome.q_cl[0]) if caged else None,
+            "robust_fraction": None, "seconds_top1": wall, "seconds_total": wall,
+            "seconds_first_cage": wall if caged else None, "candidates_per_s": None,
+            "n_candidates": 1, "n_verified": 1, "provenance": "transferred", "tools": None}
+
+
+def summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Medians (and the found rate) over the objects of one set and mode."""
+
+    def median(key: str) -> float | None:
+        values = [r[key] for r in rows if r[key] is not None]
+        return float(np.median(values)) if values else None
+
+    robust = [r["robust_fraction"] for r in rows if r["robust_fraction"] is not None]
+    return {
+        "n_objects": len(rows),
+        "found_percent": 100.0 * np.mean([r["found"] for r in rows]),
+        "median_q_cl": median("q_cl"),
+        "robust_top1_percent": 100.0 * float(np.mean([f >= 0.8 for f in robust])) if robust
+        else None,
+        "mean_robust_fraction": float(np.mean(robust)) if robust else None,
+        "median_seconds_top1": median("seconds_top1"),
+        "median_seconds_total": median("seconds_total"),
+        "median_seconds_first_cage": median("seconds_first_cage"),
+        "median_candidates_per_s": median("candidates_per_s"),
+    }
+
+
+def markdown(results: dict[str, dict[str, dict[str, Any]]]) -> str:
+    header = ("| set | mode | objects | top 1 in C_cage (%) | median top-1 Q_cl | "
+              "top 1 robust ≥ 80 % (%) | median s to top 1 | median s total | "
+              "median s to first cage | median candidates/s |")
+    lines = [header, "|" + "---|" * 10]
+
+    def cell(value: Any, fmt: str) -> str:
+        return "—" if value is None else format(value, fmt)
+
+    for set_name, by_mode in results.items():
+        for mode, s in by_mode.items():
+            lines.append(
+                f"| {set_name} | {mode} | {s['n_objects']} | {s['found_percent']:.1f} | "
+                f"{cell(s['median_q_cl'], '.3f')} | {cell(s['robust_top1_percent'], '.1f')} | "
+                f"{cell(s['median_seconds_top1'], '.2f')} | "
+                f"{cell(s['median_seconds_total'], '.2f')} | "
+                f"{cell(s['median_seconds_first_cage'], '.2f')} | "
+                f"{cell(s['median_candidates_per_s'], '.0f')} |")
+    return "\n".join(lines) + "\n"
+
+
+def gallery(rows: Sequence[dict[str, Any]], objects: Sequence[Target], path: Path) -> Path:
+    """Each object with its top-1 proposal (tools green), titled with its certificate."""
+    n_cols = 8
+    n_rows = int(np.ceil(len(rows) / n_cols))
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(1.6 * n_cols, 1.75 * n_rows),
+                             squeeze=False)
+    for ax, row, target in zip(axes.flat, rows, objects, strict=False):
+        tools = np.array(row["tools"]) if row["tools"] else None
+        title = (f"{row['id']}\nQ_cl {row['q_cl']:.2f}, {row['robust_fraction']:.0%} robust"
+                 if row["found"] else f"{row['id']}\nno cage")
+        draw_scene(ax, target.disks, tools, title=title, half=26.0)
+    for ax in axes.flat[len(rows):]:
+        ax.axis("off")
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sets", nargs="+", default=["shipped", "real"],
+                        choices=["shipped", "cpu", "real"])
+    parser.add_argument("--modes", nargs="+", default=["labeller", "retrieval"], choices=MODES)
+    parser.add_argument("--mask", default="outputs/models/pc_band/mask")
+    parser.add_argument("--clearance", default="outputs/models/pc_band/clearance")
+    parser.add_argument("--n-max", type=int, default=None, help="objects per set at most")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=None, help="labeller threads")
+    parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/planner"))
+    args = parser.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(args.threads or 2)
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    start = time.perf_counter()
+    plan_cages(np.array([[0.0, 0.0, 6.0], [5.0, 0.0, 4.0]]), budget=PlanBudget(n_samples=50),
+               seed=0, robustness_poses=1)
+    print(f"first call (numba compile or cache load): {time.perf_counter() - start:.2f} s")
+
+    results: dict[str, dict[str, dict[str, Any]]] = {}
+    rows_out: dict[str, dict[str, list[dict[str, Any]]]] = {}
+    for set_name in args.sets:
+        objects, store = targets(set_name, args.n_max)
+        source = TransferSource(known_set(store, "train"))
+        pipeline = None
+        if any(m.startswith("networks") for m in args.modes):
+            pipeline = CagePipeline.from_checkpoints(resolve_checkpoint(args.mask),
+                                                     resolve_checkpoint(args.clearance))
+        results[set_name], rows_out[set_name] = {}, {}
+        for mode in args.modes:
+            rows = []
+            for target in objects:
+                if mode == "retrieval":
+                    rows.append(run_retrieval(target, store, source))
+                    continue
+                budget = PlanBudget(n_samples=4000) if mode == "networks_x2" else PlanBudget()
+                rows.append(run_planner(target, store, source, budget,
+                                        pipeline if mode.startswith("networks") else None,
+                                        args.seed))
+                r = rows[-1]
+                print(f"{set_name:8s} {mode:12s} {r['id']:28s} found={r['found']!s:5s} "
+                      f"q_cl={r['q_cl'] if r['q_cl'] is None else round(r['q_cl'], 3)} "
+                      f"top1={r['seconds_top1']:.2f}s total={r['seconds_total']:.2f}s",
+                      flush=True)
+            results[set_name][mode] = summary(rows)
+            rows_out[set_name][mode] = rows
+            if set_name == "real" and mode == "labeller":
+                gallery(rows, objects, args.out / "planner_real_shapes.png")
+    table = markdown(results)
+    print(table)
+    (args.out / "planner.md").write_text(table)
+    (args.out / "planner.json").write_text(json.dumps({"summary": results, "rows": rows_out},
+                                                      indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()

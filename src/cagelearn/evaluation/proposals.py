@@ -1,0 +1,105 @@
+"""Cage proposals for one user object: ``python eval.py task=acquisition query=PATH``.
+
+The planner (:mod:`cagelearn.planning`) searches and verifies by default; the paper's
+retrieval-only proposals (the closest known objects' cages, transferred) stay available. Both
+write ``proposals.json`` (the object, how its file maps to the workspace, the proposals best
+first with their certificates) and ``proposals.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from cagelearn.acquisition.figures import fig21
+from cagelearn.geometry import Disks
+from cagelearn.planning import PlanResult
+from cagelearn.planning.inputs import ObjectQuery
+from cagelearn.plotting.io import save_figure
+from cagelearn.plotting.scene import draw_scene
+
+N_SHOWN = 3
+"""Proposals drawn in ``proposals.png``."""
+
+
+def write_json_atomically(path: Path, content: Mapping[str, Any]) -> Path:
+    """``content`` as indented JSON at ``path``, written to a temporary file first and renamed,
+    so that a reader never sees half a file."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(content, indent=2) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def query_header(query: ObjectQuery) -> dict[str, Any]:
+    """The object part of ``proposals.json``."""
+    header: dict[str, Any] = {
+        "query": query.path,
+        "units": "workspace units (the 64 x 64 workspace, one unit = one network-input pixel)",
+        "input_frame": query.frame(),
+        "object_disks": query.disks.tolist(),
+        "a_e": query.a_e,
+    }
+    if query.photo is not None:
+        header["origin_px"] = list(query.photo.origin)
+        header["pixels_per_unit"] = query.photo.pixels_per_unit
+    return header
+
+
+def plan_caption(entry: Mapping[str, Any]) -> str:
+    """A short caption of one ``proposals.json`` entry."""
+    cert = entry.get("certificate")
+    if cert is None:
+        return f"#{entry.get('rank', '?')}: not verified"
+    text = (f"#{entry['rank']}: Q_cl {cert['q_cl']:.2f}, eps_col {cert['eps_col']:.2f}"
+            if entry.get("verified") else f"unverified: Q_cl {cert['q_cl']:.2f}")
+    rob = entry.get("robustness")
+    if rob:
+        text += f", {rob['n_in_cage']}/{rob['n_poses']} poses"
+    return text
+
+
+def proposals_figure(query: ObjectQuery, tool_disks: Sequence[Disks], captions: Sequence[str]
+                     ) -> Figure:
+    """The first proposals on the photo (images) or in the workspace (polygons, disks)."""
+    if query.photo is not None:
+        return fig21(query.photo, list(tool_disks), list(captions))
+    n = max(len(tool_disks), 1)
+    fig, axes = plt.subplots(1, n, figsize=(3.0 * n, 3.2), squeeze=False)
+    for ax, tools, caption in zip(axes[0], tool_disks, captions, strict=False):
+        draw_scene(ax, query.disks, tools, title=caption)
+    if not tool_disks:
+        draw_scene(axes[0][0], query.disks, None, title="no verified cage")
+    return fig
+
+
+def write_plan(out_dir: Path, query: ObjectQuery, result: PlanResult,
+               settings: Mapping[str, Any]) -> dict[str, Any]:
+    """``proposals.json`` and ``proposals.png`` of the planner's ``result``; returns the summary
+    for ``results.json``."""
+    plan = result.to_dict()
+    content = {**query_header(query), "proposer": "planner", "settings": dict(settings), **plan}
+    path = write_json_atomically(out_dir / "proposals.json", content)
+    shown = plan["proposals"][:N_SHOWN] or plan["unverified"][:N_SHOWN]
+    figure = save_figure(
+        proposals_figure(query, [np.asarray(e["tool_disks"]) for e in shown],
+                         [plan_caption(e) for e in shown]),
+        out_dir / "proposals.png")
+    best = plan["proposals"][0] if plan["proposals"] else None
+    return {
+        "query": query.path,
+        "proposer": "planner",
+        "n_proposals": len(plan["proposals"]),
+        "reason": result.reason,
+        "best": None if best is None else {k: best[k] for k in
+                                            ("certificate", "robustness", "provenance")},
+        "stats": plan["stats"],
+        "files": [path.name, figure.name],
+    }

@@ -1,0 +1,189 @@
+"""Candidate cages for the planner: sampled around the query, transferred, or perturbed.
+
+Every candidate obeys the sampler's rules (:mod:`cagelearn.sampling`): its tools are of the given
+kinds, they keep a clearance ``> SAFETY_MARGIN`` from the object and from each other, and all
+their disks lie inside the workspace. Poses are float32 like the datasets'.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cagelearn.acquisition.known import KnownSet
+from cagelearn.acquisition.retrieval import Metric, closest, make_metric
+from cagelearn.acquisition.transfer import transfer
+from cagelearn.acquisition.views import query_views
+from cagelearn.geometry import WORKSPACE_HALF, Disks, bounding_radius
+from cagelearn.planning.result import Provenance
+from cagelearn.render import padded_tool_disks
+from cagelearn.sampling import MAX_TOOLS, SAFETY_MARGIN, Configurations
+from cagelearn.tools import ToolKind
+
+_THETA_PERIOD = np.pi
+"""A tool (a line of disks) looks the same turned by pi: poses keep theta in [0, pi)."""
+
+
+@dataclass
+class CandidatePool:
+    """The planner's candidates, in the order they were made (an index names a candidate).
+
+    Attributes:
+        configs: all candidates' tools.
+        provenance: where each came from.
+    """
+
+    configs: Configurations
+    provenance: list[Provenance]
+
+    @staticmethod
+    def empty() -> CandidatePool:
+        """A pool with no candidate."""
+        return CandidatePool(Configurations.concat([]), [])
+
+    def __len__(self) -> int:
+        return len(self.provenance)
+
+    def add(self, configs: Configurations, provenance: Sequence[Provenance]) -> NDArray[np.int64]:
+        """Append candidates; returns their indices."""
+        if len(configs) != len(provenance):
+            raise ValueError(f"{len(configs)} configurations but {len(provenance)} provenances")
+        start = len(self)
+        self.configs = Configurations.concat([self.configs, configs])
+        self.provenance.extend(provenance)
+        return np.arange(start, len(self), dtype=np.int64)
+
+    def tool_disks(self, index: int, kinds: Sequence[ToolKind]) -> Disks:
+        """Candidate ``index``'s tool disks ``(M, 3)``."""
+        return self.configs.tool_disks(int(index), kinds)
+
+
+def valid_configurations(object_disks: Disks, kinds: Sequence[ToolKind],
+                         configs: Configurations) -> NDArray[np.bool_]:
+    """``(n,)``: each configuration keeps the sampler's rules (module docstring)."""
+    if len(configs) == 0:
+        return np.zeros(0, dtype=bool)
+    disks, counts = padded_tool_disks(kinds, configs.kind_ids, configs.poses)  # (n, D, 3)
+    n_disks = disks.shape[1]
+    present = np.arange(n_disks)[None, :] < counts[:, None]
+    r = disks[..., 2]
+    limit = WORKSPACE_HALF - SAFETY_MARGIN
+    inside = (np.abs(disks[..., 0]) + r <= limit) & (np.abs(disks[..., 1]) + r <= limit)
+    ok = np.all(inside | ~present, axis=1)
+    gap = np.hypot(disks[:, :, None, 0] - object_disks[None, None, :, 0],
+                   disks[:, :, None, 1] - object_disks[None, None, :, 1])
+    gap -= r[:, :, None] + object_disks[None, None, :, 2]
+    ok &= np.where(present, gap.min(axis=2), np.inf).min(axis=1) > SAFETY_MARGIN
+    owner = _disk_owners(kinds, configs.kind_ids, n_disks)  # (n, D) tool slot of each disk
+    between = np.hypot(disks[:, :, None, 0] - disks[:, None, :, 0],
+                       disks[:, :, None, 1] - disks[:, None, :, 1])
+    between -= r[:, :, None] + r[:, None, :]
+    other = (owner[:, :, None] != owner[:, None, :]) & present[:, :, None] & present[:, None, :]
+    ok &= np.where(other, between, np.inf).min(axis=(1, 2)) > SAFETY_MARGIN
+    return ok
+
+
+def _disk_owners(kinds: Sequence[ToolKind], kind_ids: NDArray, n_disks: int) -> NDArray[np.int64]:
+    """``(n, n_disks)`` the tool slot each packed disk belongs to (-1 past the last disk), in the
+    order :func:`cagelearn.render.padded_tool_disks` packs them."""
+    sizes = np.array([k.n_disks for k in kinds])
+    per_tool = np.where(kind_ids >= 0, sizes[np.maximum(kind_ids, 0)], 0)  # (n, T)
+    owner = np.full((kind_ids.shape[0], n_disks), -1, dtype=np.int64)
+    for row, counts in enumerate(per_tool):
+        slots = np.repeat(np.arange(kind_ids.shape[1]), counts)
+        owner[row, : slots.size] = slots
+    return owner
+
+
+def normalize_theta(poses: NDArray[np.float32]) -> NDArray[np.float32]:
+    """Poses with every theta wrapped into ``[0, pi)`` (float32)."""
+    out = np.array(poses, dtype=np.float32, copy=True)
+    theta = np.mod(out[..., 2].astype(np.float64), _THETA_PERIOD)
+    out[..., 2] = np.minimum(theta.astype(np.float32),
+                             np.nextafter(np.float32(np.pi), np.float32(0.0)))
+    return out
+
+
+def perturbed(parent: Configurations, n_children: int, shift: float, turn: float,
+              rng: np.random.Generator) -> Configurations:
+    """``n_children`` copies of the single configuration ``parent`` with one tool moved each:
+    its reference point by a normal step of standard deviation ``shift`` per axis (units), its
+    angle by one of ``turn`` (radians). Padding slots stay padding."""
+    if len(parent) != 1:
+        raise ValueError(f"perturbed takes one parent configuration, got {len(parent)}")
+    kind_ids = np.repeat(parent.kind_ids, n_children, axis=0)
+    poses = np.repeat(parent.poses, n_children, axis=0).astype(np.float64)
+    n_tools = int(parent.n_tools[0])
+    tool = rng.integers(n_tools, size=n_children)
+    rows = np.arange(n_children)
+    poses[rows, tool, :2] += rng.normal(0.0, shift, size=(n_children, 2))
+    poses[rows, tool, 2] += rng.normal(0.0, turn, size=n_children)
+    return Configurations(kind_ids, normalize_theta(poses.astype(np.float32)))
+
+
+class TransferSource:
+    """Known objects whose cages seed the planner, retrieved by a shape distance.
+
+    Args:
+        known: the known objects and their partial cages (e.g. a dataset's training split).
+        metric: the retrieval distance's name (``"hamming"``, ``"hausdorff"``) or a built
+            :class:`~cagelearn.acquisition.retrieval.Metric` (e.g. the VAE's).
+        n_rotations: rotations the query is compared in.
+    """
+
+    def __init__(self, known: KnownSet, metric: str | Metric = "hamming",
+                 n_rotations: int = 360) -> None:
+        self.known = known
+        self.metric = make_metric(metric, known) if isinstance(metric, str) else metric
+        self.n_rotations = n_rotations
+
+    def candidates(self, query_disks: Disks, kinds: Sequence[ToolKind], n_objects: int,
+                   n_cages: int) -> tuple[Configurations, list[Provenance]]:
+        """The ``n_cages`` best cages of each of the ``n_objects`` closest known objects, turned
+        into the query's frame, as they are and with their tool positions scaled by the ratio of
+        the query's circumradius to the known object's (when it differs by > 5 %); tools of a
+        kind not in ``kinds`` drop the cage. Not yet checked against the query."""
+        views = query_views(query_disks, n_rotations=self.n_rotations)
+        found = closest(self.metric.distances(views), views.angles,
+                        min(n_objects, len(self.known)))
+        remap = _kind_remap(self.known.tool_kinds, kinds)
+        query_radius = bounding_radius(query_disks)
+        parts: list[Configurations] = []
+        provenance: list[Provenance] = []
+        for obj, angle in zip(found.objects, found.angles, strict=True):
+            cages = transfer(self.known.cages[obj].take(slice(0, n_cages)), float(angle))
+            ids = np.where(cages.kind_ids >= 0, remap[np.maximum(cages.kind_ids, 0)], -1)
+            keep = np.all((ids >= 0) | (cages.kind_ids < 0), axis=1)
+            ids, poses = ids[keep], cages.poses[keep]
+            scale = query_radius / bounding_radius(self.known.disks[obj])
+            scales = [1.0] + ([scale] if abs(scale - 1.0) > 0.05 else [])
+            for factor in scales:
+                scaled = poses.copy()
+                scaled[..., :2] *= factor
+                scaled[ids < 0] = 0.0
+                parts.append(Configurations(_padded_ids(ids), _padded_poses(scaled)))
+                provenance += [Provenance("transferred", source_object=self.known.ids[obj],
+                                          rotation_deg=float(np.degrees(angle)),
+                                          scale=float(factor))] * len(ids)
+        return Configurations.concat(parts), provenance
+
+
+def _kind_remap(source: Sequence[ToolKind], target: Sequence[ToolKind]) -> NDArray[np.int64]:
+    """For each kind of ``source``, the index of the equal kind in ``target`` (-1 if none)."""
+    return np.array([next((j for j, t in enumerate(target) if t == s), -1) for s in source],
+                    dtype=np.int64)
+
+
+def _padded_ids(ids: NDArray) -> NDArray[np.int8]:
+    out = np.full((ids.shape[0], MAX_TOOLS), -1, dtype=np.int8)
+    out[:, : ids.shape[1]] = ids[:, :MAX_TOOLS]
+    return out
+
+
+def _padded_poses(poses: NDArray) -> NDArray[np.float32]:
+    out = np.zeros((poses.shape[0], MAX_TOOLS, 3), dtype=np.float32)
+    out[:, : poses.shape[1]] = poses[:, :MAX_TOOLS]
+    return normalize_theta(out)

@@ -1,0 +1,229 @@
+"""The cage planner on real labellers: known answers, certificates, determinism, robustness."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cagelearn.acquisition.known import known_set
+from cagelearn.caging import label
+from cagelearn.data.store import DatasetStore
+from cagelearn.datasets import SHIPPED_DATASETS
+from cagelearn.planning import PlanBudget, TransferSource, plan_cages
+from cagelearn.planning.candidates import valid_configurations
+from cagelearn.planning.inputs import read_query
+from cagelearn.planning.labelling import ThreadedLabeller
+from cagelearn.planning.robustness import object_poses, robustness
+from cagelearn.sampling import Configurations, sample_configurations
+from cagelearn.shapes import DEFAULT_CIRCUMRADIUS
+from cagelearn.tools import ToolKind, default_tool_kinds
+
+SMALL = PlanBudget(n_samples=400, n_verify=8, refine_rounds=1, refine_parents=2,
+                   refine_children=8, refine_verify=4)
+DISK_TOOL = ToolKind("disk", 1, 4.0)
+
+
+def c_shape(inner: float = 5.0, width: float = 2.0, gap_deg: float = 40.0) -> np.ndarray:
+    """A C of overlapping disks: centre-line radius ``inner + width / 2``, the opening (about
+    +x) narrower than the 4-unit tool disk."""
+    r = width / 2
+    radius = inner + r
+    half_gap = np.radians(gap_deg) / 2
+    angles = np.linspace(half_gap, 2 * np.pi - half_gap, 40)
+    return np.column_stack([radius * np.cos(angles), radius * np.sin(angles), np.full(40, r)])
+
+
+def ring_of_tools(radius: float, n: int, r: float) -> np.ndarray:
+    phi = np.arange(n) * 2 * np.pi / n
+    return np.column_stack([radius * np.cos(phi), radius * np.sin(phi), np.full(n, r)])
+
+
+def test_c_shape_has_a_complete_cage_with_one_disk_inside():
+    """Known answer: a 4-unit disk inside a C whose opening is ~4.1 units wide at its centre
+    line but narrower than the disk between the end disks cannot leave: Q_cl = 0."""
+    obj = c_shape()
+    gap = np.hypot(*(obj[0, :2] - obj[-1, :2])) - 2 * obj[0, 2]
+    assert gap < DISK_TOOL.diameter  # the opening is narrower than the tool
+    result = plan_cages(obj, tool_kinds=[DISK_TOOL], n_tools=(1,), budget=SMALL, seed=0)
+    best = result.best
+    assert best is not None and best.certificate.in_cage
+    assert best.certificate.complete_cage and best.certificate.q_cl == 0.0
+    assert np.hypot(*best.tool_poses[0, :2]) < 5.0  # the tool sits inside the C
+    again = label(obj, best.tool_disks)
+    assert again.q_cl == best.certificate.q_cl and again.eps_col == best.certificate.eps_col
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    store = DatasetStore.open(SHIPPED_DATASETS["pc_band"])
+    test_objects = [r for r in store.objects if r.split == "test"]
+    return store, test_objects, TransferSource(known_set(store, "train"), n_rotations=24)
+
+
+def test_every_certificate_rechecks_and_the_order_is_verified_quality(shipped):
+    store, objects, source = shipped
+    rec = objects[0]
+    options = store.manifest.params["labeller_options"]
+    result = plan_cages(rec.disks, tool_kinds=store.tool_kinds, known=source, a_e=rec.a_e,
+                        labeller_options=options, budget=SMALL, seed=3, n_proposals=5)
+    assert result.proposals, result.reason
+    for p in result.proposals:
+        again = label(rec.disks, p.tool_disks, **options)
+        assert (again.q_cl, again.eps_col, again.in_cage) == (
+            p.certificate.q_cl, p.certificate.eps_col, True)
+        assert p.certificate.cells_per_radius == options["cells_per_radius"]
+        assert len(p.tool_kinds) in (3, 4) and p.tool_poses.shape == (len(p.tool_kinds), 3)
+    best = result.best.certificate
+    assert all((best.q_cl, -best.margin) <= (p.certificate.q_cl, -p.certificate.margin)
+               for p in result.proposals)
+    stats = result.stats
+    assert stats.n_sampled == 400 and stats.n_screened == stats.n_candidates
+    assert stats.n_verified <= SMALL.n_verify + SMALL.refine_verify
+    assert stats.n_label_calls == (stats.n_screened + stats.n_verified
+                                   + stats.n_robustness_labels)
+    assert {p.provenance.kind for p in result.proposals} <= {"sampled", "transferred", "refined"}
+
+
+def test_same_seed_same_proposals_whatever_the_threads(shipped):
+    store, objects, source = shipped
+    rec = objects[3]
+
+    def run(seed: int, threads: int):
+        return plan_cages(rec.disks, tool_kinds=store.tool_kinds, known=source, a_e=rec.a_e,
+                          budget=SMALL, seed=seed, n_threads=threads).to_dict()
+
+    def strip(result: dict) -> dict:
+        result.pop("stats")
+        return result
+
+    one, two = run(5, 1), run(5, 2)
+    assert one["stats"]["n_label_calls"] == two["stats"]["n_label_calls"]
+    assert strip(one) == strip(two)
+    assert strip(run(6, 2))["proposals"] != one["proposals"]
+
+
+def test_robustness_of_a_wide_complete_cage_is_total():
+    """A disk of radius 2 in a closed ring of 24 tool disks (ring radius 9, gaps 0.35 wide):
+    a complete cage with clearance ~4, far above the perturbation (±1 unit, ±5°) plus the
+    labeller's tolerance."""
+    obj = np.array([[0.0, 0.0, 2.0]])
+    tools = ring_of_tools(9.0, 24, 1.0)
+    with ThreadedLabeller(obj, n_threads=2) as labeller:
+        base = labeller.labels([tools])[0]
+        assert base.complete_cage and base.eps_col > 5.0
+        poses = object_poses(8, 1.0, np.radians(5.0), np.random.default_rng(0))
+        figure = robustness(labeller, tools, poses, 1.0, np.radians(5.0))
+    assert (figure.n_poses, figure.n_in_cage, figure.n_collision) == (8, 8, 0)
+    assert figure.fraction_in_cage == 1.0 and figure.worst_q_cl == 0.0
+
+
+def test_robustness_counts_collisions_apart():
+    """The same ring, shifted so the object touches a tool under every perturbation."""
+    obj = np.array([[0.0, 0.0, 2.0]])
+    tools = ring_of_tools(9.0, 24, 1.0)
+    tools[:, 0] -= 7.5  # the right-hand tool disk (centre x = 1.5) overlaps the object
+    with ThreadedLabeller(obj, n_threads=1) as labeller:
+        poses = object_poses(8, 1.0, np.radians(5.0), np.random.default_rng(0))
+        figure = robustness(labeller, tools, poses, 1.0, np.radians(5.0))
+    assert figure.n_collision == 8 and figure.n_in_cage == 0 and figure.worst_q_cl is None
+
+
+def test_no_cage_is_an_answer_not_an_error():
+    """One disk tool cannot cage a convex object."""
+    obj = np.array([[0.0, 0.0, 8.0]])
+    result = plan_cages(obj, tool_kinds=[DISK_TOOL], n_tools=(1,), budget=SMALL, seed=0)
+    assert result.proposals == [] and result.best is None
+    assert result.reason and "cage" in result.reason
+    assert all(not u.to_dict()["verified"] for u in result.unverified)
+
+
+def test_time_limit_and_label_cap_stop_and_say_so(shipped):
+    store, objects, _ = shipped
+    rec = objects[1]
+    hurried = plan_cages(rec.disks, tool_kinds=store.tool_kinds, budget=SMALL, seed=0,
+                         time_limit_s=0.0)
+    assert hurried.stats.stopped_by == "time_limit"
+    capped = plan_cages(rec.disks, tool_kinds=store.tool_kinds, seed=0,
+                        budget=PlanBudget(n_samples=400, max_label_calls=150))
+    assert capped.stats.stopped_by == "label_cap" and capped.stats.n_label_calls <= 150
+
+
+@pytest.mark.parametrize(("field", "value"), [("n_samples", -1), ("n_verify", 0),
+                                               ("refine_shift", 0.0), ("max_label_calls", 1.5)])
+def test_bad_budget_is_named(field, value):
+    with pytest.raises(ValueError, match=field):
+        PlanBudget(**{field: value})
+
+
+def test_bad_arguments_are_named():
+    obj = c_shape()
+    with pytest.raises(ValueError, match="screen"):
+        plan_cages(obj, screen="magic")
+    with pytest.raises(ValueError, match="needs a pipeline"):
+        plan_cages(obj, screen="networks")
+    with pytest.raises(ValueError, match="n_tools"):
+        plan_cages(obj, n_tools=(5,))
+    with pytest.raises(ValueError, match="not leave room"):
+        plan_cages(np.array([[0.0, 0.0, 30.0]]))
+
+
+def test_candidates_respect_the_samplers_rules():
+    kinds = default_tool_kinds()
+    obj = c_shape()
+    configs = sample_configurations(obj, 50, mode="band", kinds=kinds,
+                                    rng=np.random.default_rng(0))
+    assert valid_configurations(obj, kinds, configs).all()
+    poses = configs.poses.copy()
+    poses[0, 0, :2] = obj[5, :2]  # into the object
+    poses[1, 1, :2] = poses[1, 0, :2]  # onto another tool
+    poses[2, 0, :2] = (31.5, 0.0)  # past the workspace border
+    moved = Configurations(configs.kind_ids, poses)
+    assert list(valid_configurations(obj, kinds, moved)[:4]) == [False, False, False, True]
+
+
+def test_query_files_are_normalised_and_keep_their_frame(tmp_path: Path):
+    square_with_notch = np.array([[0, 0], [40, 0], [40, 40], [25, 40], [25, 15], [15, 15],
+                                  [15, 40], [0, 40]], dtype=float) + 100
+    (tmp_path / "poly.json").write_text(json.dumps({"polygon": square_with_notch.tolist()}))
+    np.save(tmp_path / "poly.npy", square_with_notch)
+    disks = np.array([[10.0, 10.0, 3.0], [14.0, 10.0, 3.0]])
+    np.save(tmp_path / "disks.npy", disks)
+    for name in ("poly.json", "poly.npy"):
+        q = read_query(tmp_path / name)
+        assert q.kind == "polygon" and 0 <= q.a_e < 0.06
+        radius = np.max(np.hypot(q.disks[:, 0], q.disks[:, 1]) + q.disks[:, 2])
+        assert radius == pytest.approx(DEFAULT_CIRCUMRADIUS, abs=0.3)
+        assert q.scale == pytest.approx(DEFAULT_CIRCUMRADIUS / np.hypot(20, 20 + 2.5), rel=0.05)
+    q = read_query(tmp_path / "disks.npy")
+    assert q.input_origin == pytest.approx((12.0, 10.0))
+    assert q.scale == pytest.approx(DEFAULT_CIRCUMRADIUS / 5.0)
+    expected = np.column_stack([disks[:, :2] - (12, 10), disks[:, 2]]) * q.scale
+    np.testing.assert_allclose(q.disks, expected, atol=1e-9)
+    kept = read_query(tmp_path / "disks.npy", keep_units=True)
+    np.testing.assert_array_equal(kept.disks, disks)
+    assert kept.scale == 1.0
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    ({"nothing": 1}, "exactly one of the keys"),
+    ({"polygon": [[0, 0], [1, 1], [1, 0], [0, 1]]}, "not a valid polygon"),
+    ({"disks": [[0, 0, 1], [10, 0, 1]]}, "separate components"),
+    ({"disks": [[0, 0, -1]]}, "radius"),
+])
+def test_bad_query_files_are_refused_by_name(tmp_path: Path, content, message):
+    path = tmp_path / "query.json"
+    path.write_text(json.dumps(content))
+    with pytest.raises(ValueError, match=message):
+        read_query(path)
+
+
+def test_bad_npy_shape_and_unknown_suffix(tmp_path: Path):
+    np.save(tmp_path / "q.npy", np.zeros((4, 5)))
+    with pytest.raises(ValueError, match=r"shape \(4, 5\)"):
+        read_query(tmp_path / "q.npy")
+    (tmp_path / "q.txt").write_text("1 2 3")
+    with pytest.raises(ValueError, match="unknown type"):
+        read_query(tmp_path / "q.txt")
+    with pytest.raises(ValueError, match="does not exist"):
+        read_query(tmp_path / "missing.png")

@@ -19,6 +19,7 @@ os.environ.setdefault("PROJECT_ROOT", str(Path(__file__).resolve().parent))
 
 import hydra
 import torch
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
@@ -59,6 +60,12 @@ def main(cfg: DictConfig) -> None:
     and one clear message."""
     try:
         evaluate(cfg)
+    except InstantiationException as error:  # a task's constructor refused a setting
+        cause = error.__cause__
+        if not isinstance(cause, FileNotFoundError | ValueError):
+            raise
+        log.error("%s", cause)
+        sys.exit(1)
     except (FileNotFoundError, ValueError) as error:
         log.error("%s", error)
         sys.exit(1)

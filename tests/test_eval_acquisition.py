@@ -40,6 +40,7 @@ def tiny_vae(tmp_path_factory) -> Path:
 
 
 SMALL_BUDGET = "task.budget={n_samples:300,n_verify:6,refine_rounds:1,refine_children:8}"
+"""A small planner budget (the other budget fields keep their defaults)."""
 
 
 def test_table2_with_every_metric_reranking_and_the_planner(tmp_path, tiny_checkpoints,

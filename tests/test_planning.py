@@ -146,7 +146,11 @@ def test_time_limit_and_label_cap_stop_and_say_so(shipped):
     assert hurried.stats.stopped_by == "time_limit"
     capped = plan_cages(rec.disks, tool_kinds=store.tool_kinds, seed=0,
                         budget=PlanBudget(n_samples=400, max_label_calls=150))
-    assert capped.stats.stopped_by == "label_cap" and capped.stats.n_label_calls <= 150
+    stats = capped.stats
+    assert stats.stopped_by == "label_cap"
+    assert stats.n_label_calls - stats.n_robustness_labels <= 150
+    assert stats.n_screened == 150 - 24  # the cap keeps n_verify labels for verification
+    assert 0 < stats.n_verified <= 24  # what screened in among 126 candidates got verified
 
 
 @pytest.mark.parametrize(("field", "value"), [("n_samples", -1), ("n_verify", 0),

@@ -39,7 +39,7 @@ SAFETY_MARGIN: float = 1e-9
 ``> SAFETY_MARGIN`` workspace units, so ``clearance > 0`` holds for any evaluation order of the
 float32-derived disks (rounding errors are ~1e-14 units)."""
 
-_THETA_MAX = np.nextafter(np.float32(np.pi), np.float32(0.0))
+THETA_MAX = np.nextafter(np.float32(np.pi), np.float32(0.0))
 """Largest float32 below pi: float32 rounding must keep ``theta < pi``."""
 
 _CELL: float = 0.5
@@ -363,7 +363,7 @@ def _draw_candidates(
     """Candidate poses for tools of ``kind`` ``(m,)``, rounded to float32, with their disks."""
     m = kind.shape[0]
     xy = sampler.draw(rng, m).astype(np.float32)
-    theta = np.minimum(rng.uniform(0.0, np.pi, size=m).astype(np.float32), _THETA_MAX)
+    theta = np.minimum(rng.uniform(0.0, np.pi, size=m).astype(np.float32), THETA_MAX)
     poses = np.column_stack([xy, theta])
     x, y, t = (poses[:, j].astype(np.float64) for j in range(3))
     off = table.offsets[kind]

@@ -25,7 +25,18 @@ photo_cages: 20               # a photo's candidates: best cages per closest obj
 proposer: planner            # planner (search, then verify) | retrieval (the paper's transfer)
 keep_units: false            # polygon / disk queries: true = already in workspace units
 planner: true                # Table 2's planner row (its top 25 from 25 proposals)
-budget: {}                   # PlanBudget fields, e.g. {n_samples: 4000, refine_rounds: 5}
+budget:                      # cagelearn.planning.PlanBudget: counts, so a seed fixes the result
+  n_samples: 2000            # PC-band configurations sampled around the query
+  transfer_objects: 5        # closest known objects (rerank_metric) whose cages seed the search
+  transfer_cages: 10         # best cages taken from each
+  n_verify: 24               # best-screened candidates verified at full resolution
+  refine_rounds: 3           # most refinement rounds (each: perturb, screen, verify)
+  refine_parents: 4
+  refine_children: 16
+  refine_verify: 8
+  refine_shift: 1.0          # first round's step of a moved tool (units), halved each round
+  refine_turn_deg: 10.0
+  max_label_calls: null      # hard cap on every labeller call; null: none
 screen: coarse               # coarse (labeller on a coarse grid) | networks (needs models.*)
 rank_by: quality             # quality (C_cage, lowest Q_cl, margin) | robust (pose noise first)
 robustness_poses: 8          # perturbed object poses per proposal (±1 unit per axis, ±5°)

@@ -41,9 +41,11 @@ from cagelearn.evaluation.proposals import (
     write_json_atomically,
     write_plan,
 )
+from cagelearn.pipeline import CagePipeline
 from cagelearn.planning import PlanBudget, PlanResult, TransferSource, plan_cages
 from cagelearn.planning.inputs import ObjectQuery, read_query
 from cagelearn.plotting.io import save_figure
+from cagelearn.sampling import MAX_TOOLS
 from cagelearn.tools import ToolKind
 
 log = logging.getLogger(__name__)
@@ -218,6 +220,10 @@ class AcquisitionTask:
         self.proposer = proposer
         self.keep_units = bool(keep_units)
         self.planner = bool(planner)
+        fields = set(PlanBudget.__dataclass_fields__)
+        unknown = sorted(set(budget or {}) - fields)
+        if unknown:
+            raise ValueError(f"unknown budget field(s) {unknown}; PlanBudget has {sorted(fields)}")
         self.budget = PlanBudget(**dict(budget or {}))
         self.planner_options = {"screen": screen, "rank_by": rank_by,
                                 "robustness_poses": robustness_poses, "n_tools": tuple(n_tools),
@@ -237,10 +243,13 @@ class AcquisitionTask:
 
     def _plan(self, disks: np.ndarray, a_e: float, n_proposals: int, seed: int,
               source: TransferSource, kinds: Sequence[ToolKind], options: dict[str, Any],
-              pipeline: Any = None) -> PlanResult:
+              pipeline: CagePipeline | None = None, robust_top: int | None = None
+              ) -> PlanResult:
+        """The planner's result for one object with this task's settings."""
         return plan_cages(disks, tool_kinds=kinds, n_proposals=n_proposals, budget=self.budget,
                           seed=seed, pipeline=pipeline, known=source, a_e=a_e,
-                          labeller_options=options, **self.planner_options)
+                          labeller_options=options, robust_top=robust_top,
+                          **self.planner_options)
 
     def run(self, context: EvalContext) -> dict[str, Any]:
         store = DatasetStore.open(context.data_root)
@@ -264,6 +273,9 @@ class AcquisitionTask:
         kinds = self._kinds(known)
         scores: dict[str, list[QueryScores]] = {row: [] for row in rows}
         plan_seconds: list[float] = []
+        robust: list[float] = []  # the planner's top-1 fraction in C_cage under pose noise
+        plan_pipeline = (context.pipeline(self.threshold) if self.planner
+                         and self.planner_options["screen"] == "networks" else None)
         shown = set(pick_figure_queries(queries, self.figure_families))
         figure_rows: list[Fig18Row] = []
         for i, query in enumerate(tqdm(queries, desc="acquisition", unit="query")):
@@ -280,9 +292,12 @@ class AcquisitionTask:
                     query.disks, known, ranked.cages, options, self.top_objects * self.top_cages))
             if self.planner:
                 plan = self._plan(query.disks, query.a_e, self.top_objects * self.top_cages,
-                                  context.seed, source, kinds, options)
+                                  context.seed, source, kinds, options, plan_pipeline,
+                                  robust_top=1)
                 plan_seconds.append(plan.stats.seconds["total"])
-                scores[PLANNER_ROW].append(plan_scores(plan, kinds))
+                scores[PLANNER_ROW].append(plan_scores(plan, known.tool_kinds,
+                                                       self.top_objects * self.top_cages))
+                robust.append(plan.best is not None and plan.best.robustness.fraction_in_cage)
                 found[PLANNER_ROW] = NO_RETRIEVAL
             if i in shown:
                 figure_rows += [Fig18Row(row, query.id, query.disks,
@@ -298,6 +313,7 @@ class AcquisitionTask:
         if self.planner:
             result["planner_vs"] = planner_vs(scores, PLANNER_ROW)
             result["planner_seconds_median"] = float(np.median(plan_seconds))
+            result["planner_top1_robust_fraction_mean"] = float(np.mean(robust))
         return {
             **result,
             "table2": table,
@@ -382,28 +398,28 @@ NO_RETRIEVAL = Retrieval(np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
 """The planner's row of Fig. 18 shows no retrieved objects."""
 
 
-def plan_scores(plan: PlanResult, kinds: Sequence[ToolKind]) -> QueryScores:
+def plan_scores(plan: PlanResult, kinds: Sequence[ToolKind], n_top: int) -> QueryScores:
     """Table 2's measurements of the planner on one query: its proposals' certificates (the
-    labeller at the dataset's resolution); no proposal counts as not in C_cage, with no Q_cl.
-    The collision-free columns do not apply (every candidate is collision-free): NaN."""
-    certs = [p.certificate for p in plan.proposals]
-    if certs:
-        top25 = CageOutcome(np.array([c.in_cage for c in certs]),
-                            np.array([c.collision for c in certs]),
-                            np.array([c.q_cl for c in certs]), np.array([c.eps_col for c in certs]))
-    else:
-        top25 = CageOutcome(np.zeros(1, bool), np.zeros(1, bool), np.full(1, np.nan),
-                            np.full(1, np.nan))
-    kind_ids = np.full((len(plan.proposals), 4), -1, dtype=np.int64)
-    poses = np.zeros((len(plan.proposals), 4, 3))
+    labeller at the dataset's resolution), padded to ``n_top`` with "no cage" (not in C_cage, no
+    Q_cl) where it verified fewer cages, so its top-25 columns share the other rows' 25. The
+    collision-free columns do not apply (every candidate is collision-free): NaN. The cages'
+    kind ids index ``kinds`` (the known objects' kinds, which Fig. 18 draws them with)."""
+    certs = [p.certificate for p in plan.proposals][:n_top]
+    pad = n_top - len(certs)
+    top = CageOutcome(
+        np.array([c.in_cage for c in certs] + [False] * pad, dtype=bool),
+        np.array([c.collision for c in certs] + [False] * pad, dtype=bool),
+        np.array([c.q_cl for c in certs] + [np.nan] * pad, dtype=np.float64),
+        np.array([c.eps_col for c in certs] + [np.nan] * pad, dtype=np.float64))
+    kind_ids = np.full((len(certs), MAX_TOOLS), -1, dtype=np.int64)
+    poses = np.zeros((len(certs), MAX_TOOLS, 3))
     index = {k.name: j for j, k in enumerate(kinds)}
-    for row, p in enumerate(plan.proposals):
+    for row, p in enumerate(plan.proposals[:n_top]):
         kind_ids[row, : len(p.tool_kinds)] = [index[name] for name in p.tool_kinds]
         poses[row, : len(p.tool_kinds)] = p.tool_poses
-    cages = Cages(kind_ids, poses, top25.q_cl[: len(plan.proposals)],
-                  top25.eps_col[: len(plan.proposals)])
+    cages = Cages(kind_ids, poses, top.q_cl[: len(certs)], top.eps_col[: len(certs)])
     return QueryScores(cf_top1=float("nan"), cf_top5=float("nan"),
-                       top1=top25.take(slice(0, 1)), top25=top25, cages=cages)
+                       top1=top.take(slice(0, 1)), top25=top, cages=cages)
 
 
 def planner_vs(scores: dict[str, list[QueryScores]], planner_row: str) -> dict[str, Any]:

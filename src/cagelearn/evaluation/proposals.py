@@ -85,13 +85,13 @@ def write_plan(out_dir: Path, query: ObjectQuery, result: PlanResult,
     """``proposals.json`` and ``proposals.png`` of the planner's ``result``; returns the summary
     for ``results.json``."""
     plan = result.to_dict()
-    content = {**query_header(query), "proposer": "planner", "settings": dict(settings), **plan}
-    path = write_json_atomically(out_dir / "proposals.json", content)
     shown = plan["proposals"][:N_SHOWN] or plan["unverified"][:N_SHOWN]
     figure = save_figure(
         proposals_figure(query, [np.asarray(e["tool_disks"]) for e in shown],
                          [plan_caption(e) for e in shown]),
         out_dir / "proposals.png")
+    content = {**query_header(query), "proposer": "planner", "settings": dict(settings), **plan}
+    path = write_json_atomically(out_dir / "proposals.json", content)  # last: the result
     best = plan["proposals"][0] if plan["proposals"] else None
     return {
         "query": query.path,

@@ -1,8 +1,10 @@
 """Candidate cages for the planner: sampled around the query, transferred, or perturbed.
 
-Every candidate obeys the sampler's rules (:mod:`cagelearn.sampling`): its tools are of the given
-kinds, they keep a clearance ``> SAFETY_MARGIN`` from the object and from each other, and all
-their disks lie inside the workspace. Poses are float32 like the datasets'.
+Every candidate keeps the sampler's collision rules (:mod:`cagelearn.sampling`): its tools are
+of the given kinds, keep a clearance ``> SAFETY_MARGIN`` from the object and from each other,
+and all their disks lie inside the workspace. Sampled candidates also have their reference
+points in the grasping band; transferred and refined ones need not. Poses are float32 like the
+datasets'.
 """
 
 from __future__ import annotations
@@ -15,12 +17,13 @@ from numpy.typing import NDArray
 
 from cagelearn.acquisition.known import KnownSet
 from cagelearn.acquisition.retrieval import Metric, closest, make_metric
-from cagelearn.acquisition.transfer import transfer
+from cagelearn.acquisition.scoring import acquired_cages
+from cagelearn.acquisition.transfer import collision_free
 from cagelearn.acquisition.views import query_views
 from cagelearn.geometry import WORKSPACE_HALF, Disks, bounding_radius
 from cagelearn.planning.result import Provenance
 from cagelearn.render import padded_tool_disks
-from cagelearn.sampling import MAX_TOOLS, SAFETY_MARGIN, Configurations
+from cagelearn.sampling import MAX_TOOLS, SAFETY_MARGIN, THETA_MAX, Configurations
 from cagelearn.tools import ToolKind
 
 _THETA_PERIOD = np.pi
@@ -63,7 +66,7 @@ class CandidatePool:
 
 def valid_configurations(object_disks: Disks, kinds: Sequence[ToolKind],
                          configs: Configurations) -> NDArray[np.bool_]:
-    """``(n,)``: each configuration keeps the sampler's rules (module docstring)."""
+    """``(n,)``: each configuration keeps the sampler's collision rules (module docstring)."""
     if len(configs) == 0:
         return np.zeros(0, dtype=bool)
     disks, counts = padded_tool_disks(kinds, configs.kind_ids, configs.poses)  # (n, D, 3)
@@ -73,10 +76,8 @@ def valid_configurations(object_disks: Disks, kinds: Sequence[ToolKind],
     limit = WORKSPACE_HALF - SAFETY_MARGIN
     inside = (np.abs(disks[..., 0]) + r <= limit) & (np.abs(disks[..., 1]) + r <= limit)
     ok = np.all(inside | ~present, axis=1)
-    gap = np.hypot(disks[:, :, None, 0] - object_disks[None, None, :, 0],
-                   disks[:, :, None, 1] - object_disks[None, None, :, 1])
-    gap -= r[:, :, None] + object_disks[None, None, :, 2]
-    ok &= np.where(present, gap.min(axis=2), np.inf).min(axis=1) > SAFETY_MARGIN
+    inflated = object_disks + np.array([0.0, 0.0, SAFETY_MARGIN])  # gap > margin, not > 0
+    ok &= collision_free(inflated, kinds, configs)
     owner = _disk_owners(kinds, configs.kind_ids, n_disks)  # (n, D) tool slot of each disk
     between = np.hypot(disks[:, :, None, 0] - disks[:, None, :, 0],
                        disks[:, :, None, 1] - disks[:, None, :, 1])
@@ -102,8 +103,7 @@ def normalize_theta(poses: NDArray[np.float32]) -> NDArray[np.float32]:
     """Poses with every theta wrapped into ``[0, pi)`` (float32)."""
     out = np.array(poses, dtype=np.float32, copy=True)
     theta = np.mod(out[..., 2].astype(np.float64), _THETA_PERIOD)
-    out[..., 2] = np.minimum(theta.astype(np.float32),
-                             np.nextafter(np.float32(np.pi), np.float32(0.0)))
+    out[..., 2] = np.minimum(theta.astype(np.float32), THETA_MAX)
     return out
 
 
@@ -141,33 +141,40 @@ class TransferSource:
         self.n_rotations = n_rotations
 
     def candidates(self, query_disks: Disks, kinds: Sequence[ToolKind], n_objects: int,
-                   n_cages: int) -> tuple[Configurations, list[Provenance]]:
-        """The ``n_cages`` best cages of each of the ``n_objects`` closest known objects, turned
-        into the query's frame, as they are and with their tool positions scaled by the ratio of
-        the query's circumradius to the known object's (when it differs by > 5 %); tools of a
-        kind not in ``kinds`` drop the cage. Not yet checked against the query."""
-        views = query_views(query_disks, n_rotations=self.n_rotations)
+                   n_cages: int, centre: NDArray[np.float64]) -> tuple[Configurations,
+                                                                    list[Provenance]]:
+        """The best ``n_cages`` cages (of tools in ``kinds``) of each of the ``n_objects``
+        closest known objects, turned into the query's frame about its ``centre`` (``(2,)``; the
+        known objects are centred on the origin), as they are and with their tool positions
+        scaled by the ratio of the query's circumradius to the known object's (when it differs
+        by > 5 %). Not yet checked against the query."""
+        local = np.column_stack([query_disks[:, :2] - centre, query_disks[:, 2]])
+        views = query_views(local, n_rotations=self.n_rotations)
         found = closest(self.metric.distances(views), views.angles,
                         min(n_objects, len(self.known)))
         remap = _kind_remap(self.known.tool_kinds, kinds)
-        query_radius = bounding_radius(query_disks)
+        usable = [np.flatnonzero(np.all((remap[np.maximum(c.kind_ids, 0)] >= 0)
+                                        | (c.kind_ids < 0), axis=1))[:n_cages]
+                  for c in self.known.cages]
+        known = KnownSet(**{**self.known.__dict__,
+                            "cages": [c.take(i) for c, i in zip(self.known.cages, usable,
+                                                                 strict=True)]})
+        cages, ranks = acquired_cages(known, found, n_objects, n_cages)
+        ids = np.where(cages.kind_ids >= 0, remap[np.maximum(cages.kind_ids, 0)], -1)
+        query_radius = bounding_radius(local)
         parts: list[Configurations] = []
         provenance: list[Provenance] = []
-        for obj, angle in zip(found.objects, found.angles, strict=True):
-            cages = transfer(self.known.cages[obj].take(slice(0, n_cages)), float(angle))
-            ids = np.where(cages.kind_ids >= 0, remap[np.maximum(cages.kind_ids, 0)], -1)
-            keep = np.all((ids >= 0) | (cages.kind_ids < 0), axis=1)
-            ids, poses = ids[keep], cages.poses[keep]
+        for rank, (obj, angle) in enumerate(zip(found.objects, found.angles, strict=True)):
+            rows = np.flatnonzero(ranks == rank)
             scale = query_radius / bounding_radius(self.known.disks[obj])
-            scales = [1.0] + ([scale] if abs(scale - 1.0) > 0.05 else [])
-            for factor in scales:
-                scaled = poses.copy()
-                scaled[..., :2] *= factor
-                scaled[ids < 0] = 0.0
-                parts.append(Configurations(_padded_ids(ids), _padded_poses(scaled)))
+            for factor in [1.0] + ([scale] if abs(scale - 1.0) > 0.05 else []):
+                poses = cages.poses[rows].copy()
+                poses[..., :2] = poses[..., :2] * factor + centre
+                poses[ids[rows] < 0] = 0.0
+                parts.append(Configurations(_padded_ids(ids[rows]), _padded_poses(poses)))
                 provenance += [Provenance("transferred", source_object=self.known.ids[obj],
                                           rotation_deg=float(np.degrees(angle)),
-                                          scale=float(factor))] * len(ids)
+                                          scale=float(factor))] * len(rows)
         return Configurations.concat(parts), provenance
 
 

@@ -31,7 +31,6 @@ from cagelearn.shapes import DEFAULT_CIRCUMRADIUS
 from cagelearn.shapes.record import as_single_polygon, normalize_polygon, polygon_frame
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
-KINDS = ("image", "polygon", "disks")
 
 
 @dataclass(frozen=True)

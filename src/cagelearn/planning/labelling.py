@@ -44,12 +44,10 @@ class ThreadedLabeller:
                  n_theta: int | None = None, n_threads: int | None = None) -> None:
         self.grid = GridObject(object_disks, cells_per_radius=cells_per_radius, n_theta=n_theta)
         self.cells_per_radius = float(cells_per_radius)
-        self.n_calls = 0
         self._pool = ThreadPoolExecutor(max_workers=n_threads or default_threads())
 
     def labels(self, tool_disks: Sequence[Disks]) -> list[CageLabel]:
         """One label per tool set ``(M_k, 3)``, in order."""
-        self.n_calls += len(tool_disks)
         return list(self._pool.map(self.grid.label, tool_disks))
 
     def certificate(self, label: CageLabel) -> Certificate:

@@ -13,17 +13,18 @@
 5. **Robustness**: each proposal is re-labelled under seeded perturbations of the object pose.
 
 Proposals are the verified cages only, best first: in C_cage, lowest Q_cl, largest margin
-``eps_col - Q_cl`` (or, with ``rank_by="robust"``, the most robust first), the best of each
-lineage (a seed and its refinements) before the runners-up of any lineage. The budget is counted
-in candidates and labeller calls, so the same seed gives the same proposals on any machine;
-``time_limit_s`` may stop the search earlier, and the result then says so.
+``eps_col - Q_cl`` (or, with ``rank_by="robust"``, the most robust first); a cage whose every
+tool lies within ``max_shift`` of a better proposal's (a near-copy from refinement) is left out.
+The budget is counted in candidates and labeller calls, so the same seed gives the same
+proposals on any machine; ``time_limit_s`` may stop the search earlier (it is checked between
+batches of labels), and the result then says so.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -59,7 +60,7 @@ from cagelearn.planning.robustness import (
     object_poses,
     robustness,
 )
-from cagelearn.sampling import MAX_TOOLS, band_limits, sample_configurations
+from cagelearn.sampling import MAX_TOOLS, Configurations, band_limits, sample_configurations
 from cagelearn.tools import ToolKind, default_tool_kinds
 
 SCREENS = ("coarse", "networks")
@@ -112,9 +113,10 @@ class PlanBudget:
             _check_count("max_label_calls", self.max_label_calls, minimum=1)
 
 
-def _check_count(name: str, value: Any, minimum: int) -> None:
+def _check_count(name: str, value: Any, minimum: int, what: str = "budget ") -> None:
+    """``ValueError`` unless ``value`` is an integer ``>= minimum``."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"budget {name} must be an integer >= {minimum}, got {value!r}")
+        raise ValueError(f"{what}{name} must be an integer >= {minimum}, got {value!r}")
 
 
 class _Stop(Exception):
@@ -159,56 +161,67 @@ class _Search:
         if self.time_limit_s is not None and self.elapsed() > self.time_limit_s:
             raise _Stop("time_limit")
 
-    def label_allowance(self, wanted: int) -> int:
-        """How many of ``wanted`` labeller calls the cap still allows (``_Stop`` at none)."""
+    def label_allowance(self, wanted: int, reserve: int = 0) -> int:
+        """How many of ``wanted`` search labels the cap still allows, keeping ``reserve`` for
+        later stages (``_Stop`` when none is left)."""
         cap = self.budget.max_label_calls
         if cap is None:
             return wanted
-        left = cap - self.stats.n_label_calls
+        left = cap - reserve - self.stats.n_label_calls
         if left <= 0:
             raise _Stop("label_cap")
         return min(wanted, left)
 
-    def labels(self, labeller: ThreadedLabeller, tools: Sequence[Disks]) -> list[CageLabel]:
-        """Labels in batches, checking the time limit between them; counts every call."""
-        out: list[CageLabel] = []
-        batch = 64
-        for start in range(0, len(tools), batch):
+    def labels(self, labeller: ThreadedLabeller, indices: Sequence[int], batch: int,
+               keep: Callable[[int, CageLabel], None]) -> None:
+        """Label candidates ``indices`` in batches, handing each label to ``keep`` as it comes
+        and checking the time limit between batches; counts every call."""
+        for start in range(0, len(indices), batch):
             self.check_time()
-            out += labeller.labels(tools[start : start + batch])
-            self.stats.n_label_calls += len(tools[start : start + batch])
-        return out
+            part = indices[start : start + batch]
+            found = labeller.labels([self.pool.tool_disks(i, self.kinds) for i in part])
+            self.stats.n_label_calls += len(part)
+            for i, lab in zip(part, found, strict=True):
+                keep(int(i), lab)
 
     # --- stages -----------------------------------------------------------------------------
-    def add(self, configs, provenance) -> NDArray[np.int64]:
+    def add(self, configs: Configurations, provenance: Sequence[Provenance]
+            ) -> NDArray[np.int64]:
+        """Pool the valid ones of ``configs``; returns their indices."""
         keep = valid_configurations(self.obj, self.kinds, configs)
         provenance = [p for p, k in zip(provenance, keep, strict=True) if k]
         return self.pool.add(configs.subset(np.flatnonzero(keep)), provenance)
 
-    def score(self, indices: NDArray[np.int64]) -> None:
-        """Screen ``indices``: coarse labels or network predictions."""
+    def score(self, indices: NDArray[np.int64], reserve: int) -> None:
+        """Screen ``indices`` (coarse labels or network predictions), keeping ``reserve``
+        labeller calls of the cap for verification."""
         if len(indices) == 0:
             return
-        tools = [self.pool.tool_disks(i, self.kinds) for i in indices]
         if self.screen == "networks":
+            tools = [self.pool.tool_disks(i, self.kinds) for i in indices]
             p_cage, q_cl = self.pipeline.evaluate_batch(self.obj, tools)
             self.stats.n_network_scored += len(indices)
+            self.stats.n_screened += len(indices)
             for i, p, q in zip(indices, p_cage, q_cl, strict=True):
                 self.network[int(i)] = NetworkScore(float(p), float(q))
                 caged = p >= self.pipeline.threshold
                 self.screen_score[int(i)] = (float(q) if caged else np.inf, -float(p))
                 self.screen_info[int(i)] = {"by": "networks", "p_cage": float(p),
                                             "q_cl": float(q)}
-        else:
-            n = self.label_allowance(len(indices))
-            indices = indices[:n]
-            for i, lab in zip(indices, self.labels(self.coarse, tools[:n]), strict=True):
-                passed = passes_screen(lab)
-                self.screen_info[int(i)] = {"by": "coarse", "q_cl": lab.q_cl,
-                                            "eps_col": lab.eps_col, "passed": float(passed)}
-                if passed:
-                    self.screen_score[int(i)] = (lab.q_cl, -(lab.eps_col - lab.q_cl))
-        self.stats.n_screened += len(indices)
+            return
+
+        def keep(i: int, lab: CageLabel) -> None:
+            passed = passes_screen(lab)
+            self.stats.n_screened += 1
+            self.screen_info[i] = {"by": "coarse", "q_cl": lab.q_cl, "eps_col": lab.eps_col,
+                                   "passed": float(passed)}
+            if passed:
+                self.screen_score[i] = (lab.q_cl, -(lab.eps_col - lab.q_cl))
+
+        allowed = self.label_allowance(len(indices), reserve)
+        self.labels(self.coarse, [int(i) for i in indices[:allowed]], 64, keep)
+        if allowed < len(indices):
+            self.stats.stopped_by = "label_cap"  # verification still gets its reserve
 
     def screened_best(self, indices: NDArray[np.int64], n: int) -> list[int]:
         """Up to ``n`` of ``indices`` that passed the screen, best-screened first."""
@@ -217,47 +230,43 @@ class _Search:
         return ranked[:n]
 
     def verify(self, indices: Sequence[int]) -> None:
-        """Full-resolution certificates for ``indices`` (not yet verified)."""
+        """Full-resolution certificates for those of ``indices`` not yet verified."""
         todo = [i for i in indices if i not in self.certificates]
         if not todo:
             return
-        todo = todo[: self.label_allowance(len(todo))]
-        tools = [self.pool.tool_disks(i, self.kinds) for i in todo]
-        for start in range(0, len(todo), 8):
-            part = todo[start : start + 8]
-            labels = self.labels(self.full, tools[start : start + 8])
-            for i, lab in zip(part, labels, strict=True):
-                self.certificates[i] = self.full.certificate(lab)
-                if lab.in_cage and self.stats.seconds_to_first_cage is None:
-                    self.stats.seconds_to_first_cage = self.elapsed()
-            self.stats.n_verified += len(part)
+
+        def keep(i: int, lab: CageLabel) -> None:
+            self.certificates[i] = self.full.certificate(lab)
+            self.stats.n_verified += 1
+            if lab.in_cage and self.stats.seconds_to_first_cage is None:
+                self.stats.seconds_to_first_cage = self.elapsed()
+
+        allowed = self.label_allowance(len(todo))
+        self.labels(self.full, todo[:allowed], 8, keep)
+        if allowed < len(todo):
+            self.stats.stopped_by = "label_cap"
 
     def caged(self) -> list[int]:
         """The verified candidates in C_cage, best first."""
         found = [i for i, c in self.certificates.items() if c.in_cage]
         return sorted(found, key=lambda i: (quality_key(self.certificates[i]), i))
 
-    def root(self, index: int) -> int:
-        """The sampled or transferred candidate that ``index`` was refined from (or itself)."""
-        while self.pool.provenance[index].parent is not None:
-            index = self.pool.provenance[index].parent
-        return index
-
-    def diverse(self, ranked: list[int]) -> list[int]:
-        """``ranked`` with the best of each lineage (refinements of one seed) first, the rest
-        after them, each part in the given order: the top 1 stays the best, and near-copies of
-        one cage do not crowd out other cages."""
-        seen: set[int] = set()
-        heads = []
+    def distinct(self, ranked: Sequence[int], min_separation: float) -> list[int]:
+        """``ranked`` without near-copies: a candidate whose tools are of the same kinds as a
+        kept one's and whose every tool reference point lies within ``min_separation`` of it
+        (slot by slot) is dropped."""
+        kept: list[int] = []
         for i in ranked:
-            if self.root(i) not in seen:
-                seen.add(self.root(i))
-                heads.append(i)
-        chosen = set(heads)
-        return heads + [i for i in ranked if i not in chosen]
+            ids, xy = self.pool.configs.kind_ids[i], self.pool.configs.poses[i, :, :2]
+            if not any(np.array_equal(ids, self.pool.configs.kind_ids[j])
+                       and np.max(np.hypot(*(xy - self.pool.configs.poses[j, :, :2]).T))
+                       < min_separation for j in kept):
+                kept.append(int(i))
+        return kept
 
     def refine(self, rng: np.random.Generator) -> None:
-        """Refinement rounds (module docstring, stage 4)."""
+        """Refinement rounds (module docstring, stage 4): a randomised coordinate search, one
+        tool moved per child, around the best verified cages."""
         b = self.budget
         for round_no in range(1, b.refine_rounds + 1):
             parents = self.caged()[: b.refine_parents]
@@ -277,7 +286,7 @@ class _Search:
                 children.append(self.add(configs, [prov] * len(configs)))
             new = np.concatenate(children)
             self.stats.n_refined += len(new)
-            self.score(new)
+            self.score(new, reserve=b.refine_verify)
             self.verify(self.screened_best(new, b.refine_verify))
             self.stats.refine_rounds = round_no
             best = self.caged()[0]
@@ -301,6 +310,7 @@ def plan_cages(
     screen: str = "coarse",
     rank_by: str = "quality",
     robustness_poses: int = DEFAULT_POSES,
+    robust_top: int | None = None,
     max_shift: float = DEFAULT_SHIFT,
     max_turn_deg: float = DEFAULT_TURN_DEG,
     n_threads: int | None = None,
@@ -313,7 +323,8 @@ def plan_cages(
         tool_kinds: the kinds tools may be (default: the paper's disk, short and long bar).
         n_tools: the numbers of tools a cage may have.
         n_proposals: most proposals returned.
-        budget: the search's counts (default :class:`PlanBudget`).
+        budget: the search's counts (default :class:`PlanBudget`); ``max_label_calls`` caps the
+            search's labels (screen and verification), not the robustness figures.
         seed: every random draw derives from it.
         pipeline: the networks; with ``screen="networks"`` they choose what is verified, and
             each proposal carries their prediction.
@@ -324,9 +335,11 @@ def plan_cages(
         screen: ``"coarse"`` or ``"networks"``.
         rank_by: ``"quality"`` or ``"robust"`` (fraction in C_cage under perturbation first).
         robustness_poses: perturbed object poses per proposal (0: no robustness figure).
-        max_shift, max_turn_deg: the perturbation's bounds (units per axis, degrees).
+        robust_top: how many of the best proposals get the figure (None: all).
+        max_shift, max_turn_deg: the perturbation's bounds (units per axis, degrees, about the
+            object's centre); ``max_shift`` also separates proposals (module docstring).
         n_threads: labeller threads (default: the usable cores; results do not depend on it).
-        time_limit_s: optional wall-clock cap; the result's ``stats.stopped_by`` says if it hit.
+        time_limit_s: optional wall-clock cap (seconds); ``stats.stopped_by`` says if it hit.
 
     Raises ``ValueError`` naming a bad argument (unknown screen or ranking, bad counts, tools
     that cannot fit, an object too large for the workspace).
@@ -334,21 +347,47 @@ def plan_cages(
     obj = as_disks(object_disks, "object_disks")
     kinds = tuple(default_tool_kinds() if tool_kinds is None else tool_kinds)
     budget = PlanBudget() if budget is None else budget
+    if not isinstance(budget, PlanBudget):
+        raise ValueError(f"budget must be a PlanBudget, got {type(budget).__name__}")
     _check_arguments(obj, kinds, n_tools, n_proposals, screen, rank_by, pipeline,
-                     robustness_poses, seed, a_e)
+                     robustness_poses, robust_top, seed, a_e, max_shift, max_turn_deg,
+                     time_limit_s)
     options = dict(labeller_options or {})
+    unknown = sorted(set(options) - {"cells_per_radius", "n_theta"})
+    if unknown:
+        raise ValueError(f"labeller_options takes cells_per_radius and n_theta, got {unknown}")
     source = TransferSource(known) if isinstance(known, KnownSet) else known
     search = _Search(obj, kinds, budget, options, screen, pipeline, n_threads, time_limit_s)
     try:
-        return _run(search, source, n_tools, n_proposals, seed, a_e, rank_by,
-                    robustness_poses, max_shift, np.radians(max_turn_deg))
+        _search(search, source, n_tools, seed, a_e)
+        search.stats.n_candidates = len(search.pool)
+        mark = search.elapsed()
+        proposals = _proposals(search, n_proposals, seed, rank_by, robustness_poses,
+                               robust_top, max_shift, np.radians(max_turn_deg))
+        search.stats.seconds["robustness"] = search.elapsed() - mark
     finally:
         search.close()
+    stats = search.stats
+    stats.seconds["total"] = search.elapsed()
+    if rank_by == "robust" and proposals:
+        stats.seconds_to_top1 = stats.seconds["total"]
+    stats.n_robustness_labels = sum(p.robustness.n_poses for p in proposals
+                                    if p.robustness is not None)
+    reason, unverified = (None, []) if proposals else (_no_cage_reason(search),
+                                                       _unverified(search))
+    res = search.full.grid.resolution
+    resolution = {
+        "cells_per_radius": search.full.cells_per_radius, "step": res.step,
+        "n_theta": res.n_theta, "tolerance": res.tolerance,
+        "screen_cells_per_radius": (search.coarse.cells_per_radius if search.coarse is not None
+                                    else None),
+    }
+    return PlanResult(proposals, unverified, reason, rank_by, screen, resolution, seed, stats)
 
 
-def _run(search: _Search, source: TransferSource | None, n_tools: Sequence[int],
-         n_proposals: int, seed: int, a_e: float, rank_by: str, robustness_poses: int,
-         max_shift: float, max_turn: float) -> PlanResult:
+def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[int], seed: int,
+            a_e: float) -> None:
+    """Stages 1-4 of the module docstring; a ``_Stop`` ends them early, recorded in the stats."""
     b, stats, seconds = search.budget, search.stats, search.stats.seconds
     try:
         mark = search.elapsed()
@@ -359,7 +398,7 @@ def _run(search: _Search, source: TransferSource | None, n_tools: Sequence[int],
             stats.n_sampled = len(search.add(configs, [Provenance("sampled")] * len(configs)))
         if source is not None and b.transfer_objects and b.transfer_cages:
             configs, prov = source.candidates(search.obj, search.kinds, b.transfer_objects,
-                                              b.transfer_cages)
+                                              b.transfer_cages, object_centre(search.obj))
             allowed = np.isin(configs.n_tools, np.asarray(n_tools))
             configs = configs.subset(np.flatnonzero(allowed))
             prov = [p for p, k in zip(prov, allowed, strict=True) if k]
@@ -367,7 +406,7 @@ def _run(search: _Search, source: TransferSource | None, n_tools: Sequence[int],
         seconds["candidates"] = search.elapsed() - mark
         mark = search.elapsed()
         everything = np.arange(len(search.pool), dtype=np.int64)
-        search.score(everything)
+        search.score(everything, reserve=b.n_verify)
         seconds["screen"] = search.elapsed() - mark
         mark = search.elapsed()
         search.verify(search.screened_best(everything, b.n_verify))
@@ -375,40 +414,33 @@ def _run(search: _Search, source: TransferSource | None, n_tools: Sequence[int],
         mark = search.elapsed()
         search.refine(np.random.default_rng([seed, 1]))
         seconds["refine"] = search.elapsed() - mark
-        if search.stats.converged:
+        if stats.converged and stats.stopped_by == "budget":
             stats.stopped_by = "converged"
     except _Stop as stop:
         stats.stopped_by = stop.reason
-    stats.n_candidates = len(search.pool)
-    mark = search.elapsed()
-    proposals = _proposals(search, n_proposals, seed, rank_by, robustness_poses, max_shift,
-                           max_turn)
-    seconds["robustness"] = search.elapsed() - mark
-    seconds["total"] = search.elapsed()
-    if rank_by == "robust" and proposals:
-        stats.seconds_to_top1 = seconds["total"]
-    stats.n_robustness_labels = sum(p.robustness.n_poses for p in proposals
-                                    if p.robustness is not None)
-    reason, unverified = None, []
-    if not proposals:
-        reason = _no_cage_reason(search)
-        unverified = _unverified(search)
-    resolution = {
-        "cells_per_radius": search.full.cells_per_radius,
-        "step": search.full.grid.resolution.step,
-        "n_theta": float(search.full.grid.resolution.n_theta),
-        "tolerance": search.full.grid.resolution.tolerance,
-        "screen_cells_per_radius": (search.coarse.cells_per_radius if search.coarse is not None
-                                    else float("nan")),
-    }
-    return PlanResult(proposals, unverified, reason, rank_by, search.screen, resolution, seed,
-                      stats)
+
+
+def object_centre(obj: Disks) -> NDArray[np.float64]:
+    """``(2,)`` the mean of the disk centres weighted by their areas (the object's origin for
+    normalised objects, up to the disks' overlaps)."""
+    weights = obj[:, 2] ** 2
+    return (obj[:, :2] * weights[:, None]).sum(axis=0) / weights.sum()
+
+
+def _tools_of(search: _Search, index: int) -> dict[str, Any]:
+    """Candidate ``index``'s tool kinds (names), poses ``(T, 3)`` and disks ``(M, 3)``."""
+    ids = search.pool.configs.kind_ids[index]
+    present = ids >= 0
+    return {"tool_kinds": [search.kinds[k].name for k in ids[present]],
+            "tool_poses": search.pool.configs.poses[index][present].astype(np.float64),
+            "tool_disks": search.pool.tool_disks(index, search.kinds)}
 
 
 def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
-               robustness_poses: int, max_shift: float, max_turn: float) -> list[Proposal]:
+               robustness_poses: int, robust_top: int | None, max_shift: float,
+               max_turn: float) -> list[Proposal]:
     """The verified cages, best first, with robustness and network predictions."""
-    chosen = search.diverse(search.caged())[:n_proposals]
+    chosen = search.distinct(search.caged(), max_shift)[:n_proposals]
     if search.pipeline is not None:
         missing = [i for i in chosen if i not in search.network]
         if missing:
@@ -418,61 +450,56 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
             for i, p, q in zip(missing, p_cage, q_cl, strict=True):
                 search.network[i] = NetworkScore(float(p), float(q))
     poses = object_poses(robustness_poses, max_shift, max_turn, np.random.default_rng([seed, 2]))
+    centre = object_centre(search.obj)
+    n_robust = len(chosen) if robust_top is None else robust_top
     proposals = []
     for index in chosen:
-        tools = search.pool.tool_disks(index, search.kinds)
+        tools = _tools_of(search, index)
         figure = None
-        cap = search.budget.max_label_calls
-        if robustness_poses and (cap is None
-                                 or search.stats.n_label_calls + robustness_poses <= cap):
-            figure = robustness(search.full, tools, poses, max_shift, max_turn)
-            search.stats.n_label_calls += robustness_poses
-        elif robustness_poses:
-            search.stats.stopped_by = "label_cap"
+        if robustness_poses and len(proposals) < n_robust:
+            figure = robustness(search.full, tools["tool_disks"], poses, max_shift, max_turn,
+                                centre)
+            search.stats.n_label_calls += figure.n_poses
         if not proposals and rank_by == "quality":
             search.stats.seconds_to_top1 = search.elapsed()
-        ids = search.pool.configs.kind_ids[index]
-        present = ids >= 0
         proposals.append(Proposal(
-            rank=len(proposals) + 1, candidate=index,
-            tool_kinds=[search.kinds[k].name for k in ids[present]],
-            tool_poses=search.pool.configs.poses[index][present].astype(np.float64),
-            tool_disks=tools, certificate=search.certificates[index], robustness=figure,
+            rank=len(proposals) + 1, candidate=index, **tools,
+            certificate=search.certificates[index], robustness=figure,
             network=search.network.get(index), provenance=search.pool.provenance[index]))
     if rank_by == "robust":
         proposals.sort(key=lambda p: (robust_key(p), p.candidate))
-        proposals = [Proposal(**{**p.__dict__, "rank": r + 1}) for r, p in enumerate(proposals)]
+        proposals = [replace(p, rank=r + 1) for r, p in enumerate(proposals)]
     return proposals
 
 
 def _no_cage_reason(search: _Search) -> str:
+    """Why no proposal was found."""
     stats = search.stats
     if len(search.pool) == 0:
         return "no candidate could be made (no valid sampled or transferred configuration)"
     if not search.screen_score:
         return (f"none of the {stats.n_screened} screened candidates may be a cage "
-                f"(screen: {search.screen})")
+                f"(screen: {search.screen}, stopped by {stats.stopped_by})")
     return (f"none of the {stats.n_verified} verified candidates is in C_cage "
             f"(stopped by {stats.stopped_by})")
 
 
 def _unverified(search: _Search) -> list[UnverifiedCandidate]:
+    """The best-screened candidates, for a result without proposals."""
     ranked = sorted(search.screen_score, key=lambda i: (*search.screen_score[i], i))
-    out = []
-    for i in ranked[:N_UNVERIFIED_SHOWN]:
-        ids = search.pool.configs.kind_ids[i]
-        out.append(UnverifiedCandidate(
-            candidate=i, tool_kinds=[search.kinds[k].name for k in ids[ids >= 0]],
-            tool_poses=search.pool.configs.poses[i][ids >= 0].astype(np.float64),
-            tool_disks=search.pool.tool_disks(i, search.kinds), screen=search.screen_info[i],
-            certificate=search.certificates.get(i), provenance=search.pool.provenance[i]))
-    return out
+    return [UnverifiedCandidate(candidate=i, **_tools_of(search, i),
+                                screen=search.screen_info[i],
+                                certificate=search.certificates.get(i),
+                                provenance=search.pool.provenance[i])
+            for i in ranked[:N_UNVERIFIED_SHOWN]]
 
 
 def _check_arguments(obj: Disks, kinds: Sequence[ToolKind], n_tools: Sequence[int],
                      n_proposals: int, screen: str, rank_by: str,
-                     pipeline: CagePipeline | None, robustness_poses: int, seed: int,
-                     a_e: float) -> None:
+                     pipeline: CagePipeline | None, robustness_poses: int,
+                     robust_top: int | None, seed: int, a_e: float, max_shift: float,
+                     max_turn_deg: float, time_limit_s: float | None) -> None:
+    """``ValueError`` naming the first bad argument of :func:`plan_cages`."""
     if screen not in SCREENS:
         raise ValueError(f"screen must be one of {SCREENS}, got {screen!r}")
     if screen == "networks" and pipeline is None:
@@ -487,8 +514,13 @@ def _check_arguments(obj: Disks, kinds: Sequence[ToolKind], n_tools: Sequence[in
         raise ValueError(f"n_tools must list integers in 1..{MAX_TOOLS}, got {n_tools!r}")
     for name, value, minimum in (("n_proposals", n_proposals, 1),
                                  ("robustness_poses", robustness_poses, 0), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-            raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        _check_count(name, value, minimum, what="")
+    if robust_top is not None:
+        _check_count("robust_top", robust_top, 0, what="")
+    for name, value in (("max_shift", max_shift), ("max_turn_deg", max_turn_deg),
+                        ("time_limit_s", 0.0 if time_limit_s is None else time_limit_s)):
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
+            raise ValueError(f"{name} must be a number >= 0, got {value!r}")
     dis_min, _ = band_limits(a_e, max(k.diameter for k in kinds))
     reach = np.concatenate([obj[:, 0] + obj[:, 2], obj[:, 1] + obj[:, 2],
                             obj[:, 2] - obj[:, 0], obj[:, 2] - obj[:, 1]]).reshape(4, -1)

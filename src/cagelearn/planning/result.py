@@ -52,7 +52,8 @@ class Certificate:
 
     ``in_cage`` is ``eps_col - q_cl > tolerance`` with no collision; ``tolerance`` bounds the
     error of ``q_cl`` both ways (docs/labelling.md). Re-running
-    ``cagelearn.caging.label(object_disks, tool_disks, cells_per_radius=...)`` reproduces it.
+    ``cagelearn.caging.label(object_disks, tool_disks, cells_per_radius=..., n_theta=...)``
+    reproduces it.
     """
 
     q_cl: float
@@ -262,7 +263,7 @@ class PlanResult:
     reason: str | None
     ranked_by: str
     screen: str
-    resolution: dict[str, float]
+    resolution: dict[str, float | int | None]
     seed: int
     stats: PlanStats
 

@@ -1,9 +1,9 @@
 """How a verified cage holds when the object is not quite where it was seen.
 
 The object's pose is perturbed by seeded draws, uniform in ``±max_shift`` units per axis and
-``±max_turn`` about the object's origin; moving the object by ``(R, t)`` with the tools fixed is
-the same configuration as moving the tools by ``(R, t)^-1`` with the object fixed, so one
-labeller serves every pose.
+``±max_turn`` radians about the object's centre ``c``; moving the object by ``(R, t)`` about
+``c`` with the tools fixed is the same configuration as moving the tools by its inverse with the
+object fixed, so one labeller serves every pose.
 """
 
 from __future__ import annotations
@@ -23,25 +23,30 @@ DEFAULT_TURN_DEG: float = 5.0
 
 def object_poses(n_poses: int, max_shift: float, max_turn: float, rng: np.random.Generator
                  ) -> NDArray[np.float64]:
-    """``(n_poses, 3)`` object poses ``dx, dy, dtheta``, uniform in the box."""
+    """``(n_poses, 3)`` object poses ``dx, dy, dtheta`` (units, radians), uniform in the box
+    ``±max_shift``, ``±max_turn``."""
     return np.column_stack([
         rng.uniform(-max_shift, max_shift, size=(n_poses, 2)),
         rng.uniform(-max_turn, max_turn, size=n_poses),
     ])
 
 
-def tools_seen_from(tool_disks: Disks, pose: NDArray[np.float64]) -> Disks:
-    """The tools ``(M, 3)`` in the frame of the object moved to ``pose`` (``dx, dy, dtheta``):
-    ``R^T (q - t)``."""
+def tools_seen_from(tool_disks: Disks, pose: NDArray[np.float64],
+                    centre: NDArray[np.float64] | None = None) -> Disks:
+    """The tools ``(M, 3)`` in the frame of the object turned by ``pose[2]`` about ``centre``
+    (default the origin) and shifted by ``pose[:2]``: ``c + R^T (q - c - t)``."""
+    c = np.zeros(2) if centre is None else np.asarray(centre, dtype=np.float64)
     out = np.array(tool_disks, dtype=np.float64, copy=True)
-    out[:, :2] = (out[:, :2] - pose[:2]) @ rotation_matrix(float(pose[2]))
+    out[:, :2] = (out[:, :2] - c - pose[:2]) @ rotation_matrix(float(pose[2])) + c
     return out
 
 
 def robustness(labeller: ThreadedLabeller, tool_disks: Disks, poses: NDArray[np.float64],
-               max_shift: float, max_turn: float) -> Robustness:
-    """Re-label the cage ``tool_disks`` with the object at each of ``poses`` (``(P, 3)``)."""
-    labels = labeller.labels([tools_seen_from(tool_disks, p) for p in poses])
+               max_shift: float, max_turn: float, centre: NDArray[np.float64] | None = None
+               ) -> Robustness:
+    """Re-label the cage ``tool_disks`` with the object at each of ``poses`` (``(P, 3)``, about
+    ``centre``); ``max_shift`` (units) and ``max_turn`` (radians) are recorded."""
+    labels = labeller.labels([tools_seen_from(tool_disks, p, centre) for p in poses])
     caged = [lab for lab in labels if lab.in_cage]
     return Robustness(
         n_poses=len(labels),

@@ -5,22 +5,28 @@ Object sets (``--sets``):
 * ``shipped``: the test split of ``data/pc_band`` (8 objects);
 * ``cpu``: the test split of the ``cpu`` preset (``outputs/datasets/pc_band-cpu``, 30 objects);
 * ``real``: ``data/real_shapes`` (drawings and glyphs from outside the procedural families,
-  read from their PNGs like ``eval.py task=acquisition query=PNG`` does).
+  read from their PNGs like ``eval.py task=acquisition query=PNG`` does);
+* ``shipped_val``, ``cpu_val``: the validation splits, the only objects the planner's defaults
+  were tuned on.
 
 Modes (``--modes``), each with the known objects of the set's dataset as transfer seeds (the
 shipped data's for ``real``):
 
 * ``labeller``: the planner with its coarse-labeller screen (the default);
 * ``networks``: the planner with the networks as the screen (``--mask``, ``--clearance``);
-* ``networks_x2``: the same with twice the samples (the networks score faster than the screen
-  labels, so this is closer to matched wall time);
-* ``retrieval``: the paper's Hamming retrieval, top-1 transferred cage judged by the labeller.
+* ``no_refine``: the labeller planner without refinement rounds;
+* ``no_transfer``: the labeller planner without transferred cages;
+* ``retrieval``: the paper's Hamming retrieval, its top-1 transferred cage judged by the labeller.
+
+The planner modes run at each ``--samples`` budget (PC-band samples per object; the other
+budget fields at their defaults), so that modes can be compared at matched wall time: the
+figure plots the found rate and the median top-1 Q_cl against the median wall time per object.
 
 Per object: whether the top 1 is in C_cage, its Q_cl, its robustness, the wall time to the top 1
 with its robustness figure, the whole plan's time, the time to the first verified cage and the
-candidates scored per second. Medians per set and mode go to a Markdown table and JSON
-(``--out``); the real shapes' top proposals to a figure. The first call's numba compile time is
-measured apart, on a warm-up object.
+candidates screened per second. Medians per set, mode and budget go to a Markdown table and JSON
+(``--out``); the real shapes' top proposals to a figure. The first call's numba compile (or
+cache load) time is measured apart, on a warm-up object.
 """
 
 from __future__ import annotations
@@ -53,7 +59,7 @@ from cagelearn.plotting.scene import draw_scene
 
 REAL_SHAPES = Path("data/real_shapes")
 CPU_PRESET = Path("outputs/datasets/pc_band-cpu")
-MODES = ("labeller", "networks", "networks_x2", "retrieval")
+MODES = ("labeller", "networks", "no_refine", "no_transfer", "retrieval")
 
 
 @dataclass(frozen=True)
@@ -74,14 +80,15 @@ def targets(name: str, n_max: int | None) -> tuple[list[Target], DatasetStore]:
             query = read_query(REAL_SHAPES / entry["file"])
             found.append(Target(entry["id"], query.disks, query.a_e))
         return found[:n_max], DatasetStore.open(SHIPPED_DATASETS["pc_band"])
-    root = SHIPPED_DATASETS["pc_band"] if name == "shipped" else CPU_PRESET
+    base, _, split = name.partition("_")
+    root = SHIPPED_DATASETS["pc_band"] if base == "shipped" else CPU_PRESET
     store = DatasetStore.open(root)
-    found = [Target(r.id, r.disks, r.a_e) for r in store.objects if r.split == "test"]
+    found = [Target(r.id, r.disks, r.a_e) for r in store.objects if r.split == (split or "test")]
     return found[:n_max], store
 
 
-def run_planner(target: Target, store: DatasetStore, source: TransferSource, budget: PlanBudget,
-                pipeline: CagePipeline | None, seed: int) -> dict[str, Any]:
+def run_planner(target: Target, store: DatasetStore, source: TransferSource | None,
+                budget: PlanBudget, pipeline: CagePipeline | None, seed: int) -> dict[str, Any]:
     """One plan, as a row of measurements."""
     start = time.perf_counter()
     result = plan_cages(target.disks, tool_kinds=store.tool_kinds, known=source, a_e=target.a_e,
@@ -94,11 +101,14 @@ def run_planner(target: Target, store: DatasetStore, source: TransferSource, bud
         "id": target.id,
         "found": best is not None,
         "q_cl": best.certificate.q_cl if best else None,
+        "eps_col": best.certificate.eps_col if best else None,
+        "complete": bool(best and best.certificate.complete_cage),
         "robust_fraction": best.robustness.fraction_in_cage if best else None,
         "seconds_top1": stats.seconds_to_top1 if best else wall,
         "seconds_total": wall,
         "seconds_first_cage": stats.seconds_to_first_cage,
-        "candidates_per_s": stats.n_candidates / max(stats.seconds.get("screen", wall), 1e-9),
+        "candidates_per_s": stats.n_screened / max(stats.seconds.get("screen", 0.0)
+                                                   + stats.seconds.get("refine", 0.0), 1e-9),
         "n_candidates": stats.n_candidates,
         "n_verified": stats.n_verified,
         "provenance": best.provenance.kind if best else None,
@@ -117,6 +127,7 @@ def run_retrieval(target: Target, store: DatasetStore, source: TransferSource) -
     wall = time.perf_counter() - start
     caged = bool(outcome.in_cage[0])
     return {"id": target.id, "found": caged, "q_cl": float(outcome.q_cl[0]) if caged else None,
+            "eps_col": float(outcome.eps_col[0]) if caged else None, "complete": None,
             "robust_fraction": None, "seconds_top1": wall, "seconds_total": wall,
             "seconds_first_cage": wall if caged else None, "candidates_per_s": None,
             "n_candidates": 1, "n_verified": 1, "provenance": "transferred", "tools": None}
@@ -130,10 +141,14 @@ def summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         return float(np.median(values)) if values else None
 
     robust = [r["robust_fraction"] for r in rows if r["robust_fraction"] is not None]
+    kinds = [r["provenance"] for r in rows if r["found"]]
     return {
         "n_objects": len(rows),
+        "top1_from": {k: kinds.count(k) for k in sorted(set(kinds))},
         "found_percent": 100.0 * np.mean([r["found"] for r in rows]),
         "median_q_cl": median("q_cl"),
+        "mean_q_cl": float(np.mean([r["q_cl"] for r in rows if r["q_cl"] is not None]))
+        if any(r["q_cl"] is not None for r in rows) else None,
         "robust_top1_percent": 100.0 * float(np.mean([f >= 0.8 for f in robust])) if robust
         else None,
         "mean_robust_fraction": float(np.mean(robust)) if robust else None,
@@ -145,24 +160,55 @@ def summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def markdown(results: dict[str, dict[str, dict[str, Any]]]) -> str:
-    header = ("| set | mode | objects | top 1 in C_cage (%) | median top-1 Q_cl | "
-              "top 1 robust ≥ 80 % (%) | median s to top 1 | median s total | "
-              "median s to first cage | median candidates/s |")
-    lines = [header, "|" + "---|" * 10]
+    """One row per set, mode and budget."""
+    header = ("| set | mode | objects | top 1 in C_cage (%) | median / mean top-1 Q_cl | "
+              "top 1 ≥ 80 % robust (%) | mean top-1 robust fraction | median s to top 1 | "
+              "median s total | median s to first cage | median candidates/s | top 1 from |")
+    lines = [header, "|" + "---|" * 12]
 
     def cell(value: Any, fmt: str) -> str:
         return "—" if value is None else format(value, fmt)
 
     for set_name, by_mode in results.items():
         for mode, s in by_mode.items():
+            origin = ", ".join(f"{k} {v}" for k, v in s["top1_from"].items())
             lines.append(
                 f"| {set_name} | {mode} | {s['n_objects']} | {s['found_percent']:.1f} | "
-                f"{cell(s['median_q_cl'], '.3f')} | {cell(s['robust_top1_percent'], '.1f')} | "
+                f"{cell(s['median_q_cl'], '.3f')} / {cell(s['mean_q_cl'], '.3f')} | "
+                f"{cell(s['robust_top1_percent'], '.1f')} | "
+                f"{cell(s['mean_robust_fraction'], '.2f')} | "
                 f"{cell(s['median_seconds_top1'], '.2f')} | "
                 f"{cell(s['median_seconds_total'], '.2f')} | "
                 f"{cell(s['median_seconds_first_cage'], '.2f')} | "
-                f"{cell(s['median_candidates_per_s'], '.0f')} |")
+                f"{cell(s['median_candidates_per_s'], '.0f')} | {origin} |")
     return "\n".join(lines) + "\n"
+
+
+def tradeoff_figure(results: dict[str, dict[str, dict[str, Any]]], path: Path) -> Path:
+    """Per set: found rate and median top-1 Q_cl against the median wall time per object."""
+    fig, axes = plt.subplots(2, len(results), figsize=(4.2 * len(results), 6.0), squeeze=False)
+    for col, (set_name, by_mode) in enumerate(results.items()):
+        for mode in MODES:
+            points = sorted((s["median_seconds_top1"], s["found_percent"], s["median_q_cl"])
+                            for key, s in by_mode.items() if key.split("@")[0] == mode)
+            if not points:
+                continue
+            t, found, q = (np.array([p[i] if p[i] is not None else np.nan for p in points])
+                           for i in range(3))
+            style = "o" if mode == "retrieval" else "o-"
+            axes[0, col].plot(t, found, style, label=mode)
+            axes[1, col].plot(t, q, style, label=mode)
+        axes[0, col].set_title(f"{set_name}: top 1 in C_cage")
+        axes[0, col].set_ylabel("% of objects")
+        axes[1, col].set_title(f"{set_name}: median top-1 Q_cl")
+        axes[1, col].set_ylabel("Q_cl (units)")
+        for ax in axes[:, col]:
+            ax.set_xscale("log")
+            ax.set_xlabel("median s per object (to the top 1 with its robustness)")
+            ax.grid(alpha=0.3)
+        axes[0, col].legend(fontsize=7)
+    fig.tight_layout()
+    return save_figure(fig, path)
 
 
 def gallery(rows: Sequence[dict[str, Any]], objects: Sequence[Target], path: Path) -> Path:
@@ -185,59 +231,66 @@ def gallery(rows: Sequence[dict[str, Any]], objects: Sequence[Target], path: Pat
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", nargs="+", default=["shipped", "real"],
-                        choices=["shipped", "cpu", "real"])
+                        choices=["shipped", "cpu", "real", "shipped_val", "cpu_val"])
     parser.add_argument("--modes", nargs="+", default=["labeller", "retrieval"], choices=MODES)
+    parser.add_argument("--samples", nargs="+", type=int, default=[2000],
+                        help="PC-band samples per object (one run per value)")
+    parser.add_argument("--refine-rounds", type=int, default=PlanBudget().refine_rounds)
     parser.add_argument("--mask", default="outputs/models/pc_band/mask")
     parser.add_argument("--clearance", default="outputs/models/pc_band/clearance")
     parser.add_argument("--n-max", type=int, default=None, help="objects per set at most")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--threads", type=int, default=None, help="labeller threads")
+    parser.add_argument("--threads", type=int, default=2, help="labeller and torch threads")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/planner"))
     args = parser.parse_args(argv)
     import torch
 
-    torch.set_num_threads(args.threads or 2)
+    torch.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
 
     start = time.perf_counter()
     plan_cages(np.array([[0.0, 0.0, 6.0], [5.0, 0.0, 4.0]]), budget=PlanBudget(n_samples=50),
-               seed=0, robustness_poses=1)
+               seed=0, robustness_poses=1, n_threads=args.threads)
     print(f"first call (numba compile or cache load): {time.perf_counter() - start:.2f} s")
 
+    pipeline = None
+    if "networks" in args.modes:
+        pipeline = CagePipeline.from_checkpoints(resolve_checkpoint(args.mask),
+                                                 resolve_checkpoint(args.clearance))
     results: dict[str, dict[str, dict[str, Any]]] = {}
     rows_out: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for set_name in args.sets:
         objects, store = targets(set_name, args.n_max)
         source = TransferSource(known_set(store, "train"))
-        pipeline = None
-        if any(m.startswith("networks") for m in args.modes):
-            pipeline = CagePipeline.from_checkpoints(resolve_checkpoint(args.mask),
-                                                     resolve_checkpoint(args.clearance))
         results[set_name], rows_out[set_name] = {}, {}
         for mode in args.modes:
-            rows = []
-            for target in objects:
-                if mode == "retrieval":
-                    rows.append(run_retrieval(target, store, source))
-                    continue
-                budget = PlanBudget(n_samples=4000) if mode == "networks_x2" else PlanBudget()
-                rows.append(run_planner(target, store, source, budget,
-                                        pipeline if mode.startswith("networks") else None,
-                                        args.seed))
-                r = rows[-1]
-                print(f"{set_name:8s} {mode:12s} {r['id']:28s} found={r['found']!s:5s} "
-                      f"q_cl={r['q_cl'] if r['q_cl'] is None else round(r['q_cl'], 3)} "
-                      f"top1={r['seconds_top1']:.2f}s total={r['seconds_total']:.2f}s",
-                      flush=True)
-            results[set_name][mode] = summary(rows)
-            rows_out[set_name][mode] = rows
-            if set_name == "real" and mode == "labeller":
-                gallery(rows, objects, args.out / "planner_real_shapes.png")
+            for n_samples in [None] if mode == "retrieval" else args.samples:
+                key = mode if n_samples is None else f"{mode}@{n_samples}"
+                rows = []
+                for target in objects:
+                    if mode == "retrieval":
+                        rows.append(run_retrieval(target, store, source))
+                    else:
+                        budget = PlanBudget(n_samples=n_samples, refine_rounds=(
+                            0 if mode == "no_refine" else args.refine_rounds))
+                        rows.append(run_planner(
+                            target, store, None if mode == "no_transfer" else source, budget,
+                            pipeline if mode == "networks" else None, args.seed))
+                    r = rows[-1]
+                    q = "—" if r["q_cl"] is None else f"{r['q_cl']:.3f}"
+                    print(f"{set_name:8s} {key:18s} {r['id']:28s} found={r['found']!s:5s} "
+                          f"q_cl={q} top1={r['seconds_top1']:.2f}s "
+                          f"total={r['seconds_total']:.2f}s", flush=True)
+                results[set_name][key] = summary(rows)
+                rows_out[set_name][key] = rows
+                if set_name == "real" and key == "labeller@2000":
+                    gallery(rows, objects, args.out / "planner_real_shapes.png")
     table = markdown(results)
     print(table)
     (args.out / "planner.md").write_text(table)
     (args.out / "planner.json").write_text(json.dumps({"summary": results, "rows": rows_out},
                                                       indent=1) + "\n")
+    tradeoff_figure(results, args.out / "planner_tradeoff.png")
 
 
 if __name__ == "__main__":

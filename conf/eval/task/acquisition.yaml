@@ -34,6 +34,7 @@ budget:                      # cagelearn.planning.PlanBudget: counts, so a seed 
   refine_parents: 4
   refine_children: 16
   refine_verify: 8
+  extra_sample_rounds: 2     # while no cage is verified: sample n_samples more, screen, verify
   refine_shift: 1.0          # first round's step of a moved tool (units), halved each round
   refine_turn_deg: 10.0
   max_label_calls: null      # hard cap on every labeller call; null: none

@@ -124,6 +124,33 @@ def perturbed(parent: Configurations, n_children: int, shift: float, turn: float
     return Configurations(kind_ids, normalize_theta(poses.astype(np.float32)))
 
 
+def radial_moves(parent: Configurations, object_disks: Disks, kinds: Sequence[ToolKind],
+                 step: float) -> Configurations:
+    """Copies of the single configuration ``parent`` with one tool moved ``step`` units straight
+    away from the object and, in other copies, straight towards it (along the line from the
+    object point nearest to the tool's nearest disk), one copy per tool and direction: moving
+    away widens the collision offset of a complete cage, moving in narrows a gate."""
+    if len(parent) != 1:
+        raise ValueError(f"radial_moves takes one parent configuration, got {len(parent)}")
+    ids, poses = parent.kind_ids[0], parent.poses[0].astype(np.float64)
+    children = []
+    for slot in np.flatnonzero(ids >= 0):
+        disks = kinds[ids[slot]].disks(poses[slot])
+        gap = (np.hypot(disks[:, None, 0] - object_disks[None, :, 0],
+                        disks[:, None, 1] - object_disks[None, :, 1])
+               - disks[:, None, 2] - object_disks[None, :, 2])
+        i, j = np.unravel_index(np.argmin(gap), gap.shape)
+        away = disks[i, :2] - object_disks[j, :2]
+        away /= max(float(np.hypot(*away)), 1e-12)
+        for sign in (1.0, -1.0):
+            moved = poses.copy()
+            moved[slot, :2] += sign * step * away
+            children.append(moved)
+    n = len(children)
+    return Configurations(np.repeat(parent.kind_ids, n, axis=0),
+                          normalize_theta(np.array(children, dtype=np.float32)))
+
+
 class TransferSource:
     """Known objects whose cages seed the planner, retrieved by a shape distance.
 

@@ -6,10 +6,12 @@
 2. **Screen**: the grid labeller at a coarse grid (``screen="coarse"``) or the networks
    (``screen="networks"``, needs a pipeline) score every candidate.
 3. **Verify**: the best-screened candidates are labelled at the full resolution; only these
-   labels are ever shown, as each proposal's certificate.
-4. **Refine**: the best verified cages are perturbed (one tool moved per child, steps shrinking
-   each round), screened and verified; the search stops when a round does not improve the best,
-   when the best is a complete cage (Q_cl = 0 cannot be lowered), or when the budget is spent.
+   labels are ever shown, as each proposal's certificate. While none is in C_cage, more
+   configurations are sampled, screened and verified (``extra_sample_rounds``).
+4. **Refine**: the best verified cages are perturbed (one tool moved per child: random steps,
+   and steps straight away from and towards the object; steps shrinking each round), screened
+   and verified; the search stops when a round does not improve the best (by Q_cl, then by
+   margin) or when the budget is spent.
 5. **Robustness**: each proposal is re-labelled under seeded perturbations of the object pose.
 
 Proposals are the verified cages only, best first: in C_cage, lowest Q_cl, largest margin
@@ -39,6 +41,7 @@ from cagelearn.planning.candidates import (
     CandidatePool,
     TransferSource,
     perturbed,
+    radial_moves,
     valid_configurations,
 )
 from cagelearn.planning.labelling import SCREEN_CELLS_PER_RADIUS, ThreadedLabeller, passes_screen
@@ -82,6 +85,8 @@ class PlanBudget:
         refine_parents: best verified cages perturbed each round.
         refine_children: perturbations per parent and round.
         refine_verify: best-screened children verified each round.
+        extra_sample_rounds: while no cage is verified, sample ``n_samples`` more around the
+            query (a fresh seeded stream), screen and verify them, at most this many times.
         refine_shift: first round's step per axis of a moved tool (units), halved every round.
         refine_turn_deg: first round's turn of a moved tool (degrees), halved every round.
         max_label_calls: a hard cap on all labeller calls (screen, verify, robustness); None:
@@ -96,12 +101,14 @@ class PlanBudget:
     refine_parents: int = 4
     refine_children: int = 16
     refine_verify: int = 8
+    extra_sample_rounds: int = 2
     refine_shift: float = 1.0
     refine_turn_deg: float = 10.0
     max_label_calls: int | None = None
 
     def __post_init__(self) -> None:
-        for name in ("n_samples", "transfer_objects", "transfer_cages", "refine_rounds"):
+        for name in ("n_samples", "transfer_objects", "transfer_cages", "refine_rounds",
+                     "extra_sample_rounds"):
             _check_count(name, getattr(self, name), minimum=0)
         for name in ("n_verify", "refine_parents", "refine_children", "refine_verify"):
             _check_count(name, getattr(self, name), minimum=1)
@@ -143,7 +150,9 @@ class _Search:
         self.full = ThreadedLabeller(obj, cells, options.get("n_theta"), n_threads)
         self.coarse = (ThreadedLabeller(obj, min(SCREEN_CELLS_PER_RADIUS, cells), None, n_threads)
                        if screen == "coarse" else None)
-        self.screen_score: dict[int, tuple[float, float]] = {}  # index -> sort key (low first)
+        # index -> sort key, low first: coarse Q_cl, then the larger margin; networks: the
+        # predicted cages by predicted Q_cl, then the rest by p_cage
+        self.screen_score: dict[int, tuple[float, float]] = {}
         self.screen_info: dict[int, dict[str, float | str]] = {}
         self.network: dict[int, NetworkScore] = {}
         self.certificates: dict[int, Certificate] = {}
@@ -265,21 +274,23 @@ class _Search:
         return kept
 
     def refine(self, rng: np.random.Generator) -> None:
-        """Refinement rounds (module docstring, stage 4): a randomised coordinate search, one
-        tool moved per child, around the best verified cages."""
+        """Refinement rounds (module docstring, stage 4): a coordinate search, one tool moved
+        per child (randomly, or radially away from or towards the object), around the best
+        verified cages."""
         b = self.budget
         for round_no in range(1, b.refine_rounds + 1):
             parents = self.caged()[: b.refine_parents]
-            if not parents or self.certificates[parents[0]].complete_cage:
-                self.stats.converged = bool(parents)  # nothing is better than a complete cage
+            if not parents:
                 return
             best_before = quality_key(self.certificates[parents[0]])
             shrink = 0.5 ** (round_no - 1)
             children = []
             for parent in parents:
-                configs = perturbed(self.pool.configs.subset([parent]), b.refine_children,
-                                    b.refine_shift * shrink,
-                                    np.radians(b.refine_turn_deg) * shrink, rng)
+                one = self.pool.configs.subset([parent])
+                configs = Configurations.concat([
+                    perturbed(one, b.refine_children, b.refine_shift * shrink,
+                              np.radians(b.refine_turn_deg) * shrink, rng),
+                    radial_moves(one, self.obj, self.kinds, 0.5 * b.refine_shift * shrink)])
                 source = self.pool.provenance[parent]
                 prov = Provenance("refined", source_object=source.source_object,
                                   parent=parent, round=round_no)
@@ -410,6 +421,17 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
         seconds["screen"] = search.elapsed() - mark
         mark = search.elapsed()
         search.verify(search.screened_best(everything, b.n_verify))
+        for extra in range(1, b.extra_sample_rounds + 1):
+            if search.caged() or not b.n_samples:
+                break
+            configs = sample_configurations(search.obj, b.n_samples, mode="band",
+                                            kinds=search.kinds, rng=np.random.default_rng(
+                                                [seed, 0, extra]), a_e=a_e, n_tools=n_tools)
+            more = search.add(configs, [Provenance("sampled")] * len(configs))
+            stats.n_sampled += len(more)
+            stats.extra_sample_rounds = extra
+            search.score(more, reserve=b.n_verify)
+            search.verify(search.screened_best(more, b.n_verify))
         seconds["verify"] = search.elapsed() - mark
         mark = search.elapsed()
         search.refine(np.random.default_rng([seed, 1]))

@@ -217,6 +217,7 @@ class PlanStats:
         n_verified: full-resolution labeller calls on candidates.
         n_robustness_labels: labeller calls under perturbed poses.
         n_label_calls: every labeller call (coarse screen + verify + robustness).
+        extra_sample_rounds: extra rounds of sampling run because no cage was verified yet.
         refine_rounds: refinement rounds run.
         converged: the refinement stopped because a round did not improve the best.
         stopped_by: ``"budget"``, ``"converged"``, ``"time_limit"`` or ``"label_cap"``.
@@ -234,6 +235,7 @@ class PlanStats:
     n_verified: int = 0
     n_robustness_labels: int = 0
     n_label_calls: int = 0
+    extra_sample_rounds: int = 0
     refine_rounds: int = 0
     converged: bool = False
     stopped_by: str = "budget"

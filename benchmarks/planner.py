@@ -14,19 +14,24 @@ shipped data's for ``real``):
 
 * ``labeller``: the planner with its coarse-labeller screen (the default);
 * ``networks``: the planner with the networks as the screen (``--mask``, ``--clearance``);
+* ``robust``: the labeller planner ranking by robustness (``rank_by="robust"``);
 * ``no_refine``: the labeller planner without refinement rounds;
 * ``no_transfer``: the labeller planner without transferred cages;
 * ``retrieval``: the paper's Hamming retrieval, its top-1 transferred cage judged by the labeller.
 
-The planner modes run at each ``--samples`` budget (PC-band samples per object; the other
-budget fields at their defaults), so that modes can be compared at matched wall time: the
-figure plots the found rate and the median top-1 Q_cl against the median wall time per object.
+The ``labeller`` mode runs at each ``--samples`` budget (PC-band samples per object; the other
+budget fields at their defaults), ``networks`` at each ``--network-samples``, the ablations at
+``--ablation-samples`` (as ``robust``), so
+that modes can be compared at matched wall time: the figure plots the found rate and the mean
+top-1 Q_cl against the median wall time per object (``--replot DIR`` redraws it from a run's
+``planner.json``).
 
 Per object: whether the top 1 is in C_cage, its Q_cl, its robustness, the wall time to the top 1
 with its robustness figure, the whole plan's time, the time to the first verified cage and the
 candidates screened per second. Medians per set, mode and budget go to a Markdown table and JSON
-(``--out``); the real shapes' top proposals to a figure. The first call's numba compile (or
-cache load) time is measured apart, on a warm-up object.
+(``--out``); the real shapes' top proposals to a figure. Finished (set, mode, budget) runs are
+kept in ``rows_done.json``: a rerun with the same ``--out`` skips them. The first call's numba
+compile (or cache load) time is measured apart, on a warm-up object.
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from cagelearn.acquisition.known import known_set
 from cagelearn.acquisition.retrieval import closest
@@ -59,7 +65,7 @@ from cagelearn.plotting.scene import draw_scene
 
 REAL_SHAPES = Path("data/real_shapes")
 CPU_PRESET = Path("outputs/datasets/pc_band-cpu")
-MODES = ("labeller", "networks", "no_refine", "no_transfer", "retrieval")
+MODES = ("labeller", "networks", "robust", "no_refine", "no_transfer", "retrieval")
 
 
 @dataclass(frozen=True)
@@ -88,12 +94,13 @@ def targets(name: str, n_max: int | None) -> tuple[list[Target], DatasetStore]:
 
 
 def run_planner(target: Target, store: DatasetStore, source: TransferSource | None,
-                budget: PlanBudget, pipeline: CagePipeline | None, seed: int) -> dict[str, Any]:
+                budget: PlanBudget, pipeline: CagePipeline | None, seed: int,
+                rank_by: str = "quality") -> dict[str, Any]:
     """One plan, as a row of measurements."""
     start = time.perf_counter()
     result = plan_cages(target.disks, tool_kinds=store.tool_kinds, known=source, a_e=target.a_e,
                         labeller_options=store.manifest.params["labeller_options"],
-                        budget=budget, seed=seed, pipeline=pipeline,
+                        budget=budget, seed=seed, pipeline=pipeline, rank_by=rank_by,
                         screen="networks" if pipeline is not None else "coarse")
     wall = time.perf_counter() - start
     best, stats = result.best, result.stats
@@ -185,11 +192,12 @@ def markdown(results: dict[str, dict[str, dict[str, Any]]]) -> str:
 
 
 def tradeoff_figure(results: dict[str, dict[str, dict[str, Any]]], path: Path) -> Path:
-    """Per set: found rate and median top-1 Q_cl against the median wall time per object."""
+    """Per set: found rate and mean top-1 Q_cl against the median wall time per object (the
+    median Q_cl is 0 for most modes: most top-1 cages are complete)."""
     fig, axes = plt.subplots(2, len(results), figsize=(4.2 * len(results), 6.0), squeeze=False)
     for col, (set_name, by_mode) in enumerate(results.items()):
         for mode in MODES:
-            points = sorted((s["median_seconds_top1"], s["found_percent"], s["median_q_cl"])
+            points = sorted((s["median_seconds_top1"], s["found_percent"], s["mean_q_cl"])
                             for key, s in by_mode.items() if key.split("@")[0] == mode)
             if not points:
                 continue
@@ -200,11 +208,13 @@ def tradeoff_figure(results: dict[str, dict[str, dict[str, Any]]], path: Path) -
             axes[1, col].plot(t, q, style, label=mode)
         axes[0, col].set_title(f"{set_name}: top 1 in C_cage")
         axes[0, col].set_ylabel("% of objects")
-        axes[1, col].set_title(f"{set_name}: median top-1 Q_cl")
+        axes[1, col].set_title(f"{set_name}: mean top-1 Q_cl (where found)")
         axes[1, col].set_ylabel("Q_cl (units)")
         for ax in axes[:, col]:
             ax.set_xscale("log")
-            ax.set_xlabel("median s per object (to the top 1 with its robustness)")
+            ax.xaxis.set_major_formatter(ScalarFormatter())
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.set_xlabel("median s per object to the top 1 (robustness included)", fontsize=8)
             ax.grid(alpha=0.3)
         axes[0, col].legend(fontsize=7)
     fig.tight_layout()
@@ -235,6 +245,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--modes", nargs="+", default=["labeller", "retrieval"], choices=MODES)
     parser.add_argument("--samples", nargs="+", type=int, default=[2000],
                         help="PC-band samples per object (one run per value)")
+    parser.add_argument("--network-samples", nargs="+", type=int, default=[2000, 4000],
+                        help="the budgets of the networks mode")
+    parser.add_argument("--ablation-samples", type=int, default=PlanBudget().n_samples,
+                        help="the one budget of the no_refine and no_transfer modes")
     parser.add_argument("--refine-rounds", type=int, default=PlanBudget().refine_rounds)
     parser.add_argument("--mask", default="outputs/models/pc_band/mask")
     parser.add_argument("--clearance", default="outputs/models/pc_band/clearance")
@@ -242,7 +256,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="labeller and torch threads")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/planner"))
+    parser.add_argument("--replot", type=Path, default=None,
+                        help="only redraw the trade-off figure from DIR/planner.json")
     args = parser.parse_args(argv)
+    if args.replot is not None:
+        saved = json.loads((args.replot / "planner.json").read_text())["summary"]
+        print(tradeoff_figure(saved, args.replot / "planner_tradeoff.png"))
+        return
     import torch
 
     torch.set_num_threads(args.threads)
@@ -259,13 +279,23 @@ def main(argv: Sequence[str] | None = None) -> None:
                                                  resolve_checkpoint(args.clearance))
     results: dict[str, dict[str, dict[str, Any]]] = {}
     rows_out: dict[str, dict[str, list[dict[str, Any]]]] = {}
+    done_file = args.out / "rows_done.json"  # a rerun skips the (set, mode) runs it holds
+    done = json.loads(done_file.read_text()) if done_file.is_file() else {}
     for set_name in args.sets:
         objects, store = targets(set_name, args.n_max)
         source = TransferSource(known_set(store, "train"))
         results[set_name], rows_out[set_name] = {}, {}
         for mode in args.modes:
-            for n_samples in [None] if mode == "retrieval" else args.samples:
+            budgets = ([None] if mode == "retrieval" else [args.ablation_samples]
+                       if mode.startswith("no_") or mode == "robust" else args.network_samples
+                       if mode == "networks" else args.samples)
+            for n_samples in budgets:
                 key = mode if n_samples is None else f"{mode}@{n_samples}"
+                rows = done.get(f"{set_name}/{key}")
+                if rows is not None:
+                    results[set_name][key] = summary(rows)
+                    rows_out[set_name][key] = rows
+                    continue
                 rows = []
                 for target in objects:
                     if mode == "retrieval":
@@ -275,7 +305,8 @@ def main(argv: Sequence[str] | None = None) -> None:
                             0 if mode == "no_refine" else args.refine_rounds))
                         rows.append(run_planner(
                             target, store, None if mode == "no_transfer" else source, budget,
-                            pipeline if mode == "networks" else None, args.seed))
+                            pipeline if mode == "networks" else None, args.seed,
+                            rank_by="robust" if mode == "robust" else "quality"))
                     r = rows[-1]
                     q = "—" if r["q_cl"] is None else f"{r['q_cl']:.3f}"
                     print(f"{set_name:8s} {key:18s} {r['id']:28s} found={r['found']!s:5s} "
@@ -283,6 +314,10 @@ def main(argv: Sequence[str] | None = None) -> None:
                           f"total={r['seconds_total']:.2f}s", flush=True)
                 results[set_name][key] = summary(rows)
                 rows_out[set_name][key] = rows
+                done[f"{set_name}/{key}"] = rows
+                tmp = done_file.with_suffix(".tmp")
+                tmp.write_text(json.dumps(done))
+                tmp.replace(done_file)
                 if set_name == "real" and key == "labeller@2000":
                     gallery(rows, objects, args.out / "planner_real_shapes.png")
     table = markdown(results)

@@ -135,6 +135,8 @@ def test_no_cage_is_an_answer_not_an_error():
     result = plan_cages(obj, tool_kinds=[DISK_TOOL], n_tools=(1,), budget=SMALL, seed=0)
     assert result.proposals == [] and result.best is None
     assert result.reason and "cage" in result.reason
+    assert result.stats.extra_sample_rounds == SMALL.extra_sample_rounds  # it kept looking
+    assert result.stats.n_sampled == (1 + SMALL.extra_sample_rounds) * SMALL.n_samples
     assert all(not u.to_dict()["verified"] for u in result.unverified)
 
 
@@ -231,3 +233,24 @@ def test_bad_npy_shape_and_unknown_suffix(tmp_path: Path):
         read_query(tmp_path / "q.txt")
     with pytest.raises(ValueError, match="does not exist"):
         read_query(tmp_path / "missing.png")
+
+
+def test_radial_moves_step_straight_away_from_and_towards_the_object():
+    from cagelearn.geometry import clearance
+    from cagelearn.planning.candidates import radial_moves
+
+    kinds = default_tool_kinds()
+    obj = np.array([[0.0, 0.0, 3.0]])
+    ids = np.array([[0, 2, -1, -1]], dtype=np.int8)
+    poses = np.zeros((1, 4, 3), np.float32)
+    poses[0, 0] = (6.0, 0.0, 0.0)  # a disk tool right of the object
+    poses[0, 1] = (0.0, -8.0, 0.0)  # a long bar below it, lying along x
+    parent = Configurations(ids, poses)
+    children = radial_moves(parent, obj, kinds, 0.5)
+    assert len(children) == 4  # 2 tools x (away, towards)
+    np.testing.assert_allclose(children.poses[0, 0], (6.5, 0.0, 0.0), atol=1e-6)
+    np.testing.assert_allclose(children.poses[1, 0], (5.5, 0.0, 0.0), atol=1e-6)
+    np.testing.assert_allclose(children.poses[2, 1], (0.0, -8.5, 0.0), atol=1e-6)
+    base = clearance(obj, parent.tool_disks(0, kinds))
+    assert clearance(obj, children.tool_disks(0, kinds)) == pytest.approx(base + 0.5)
+    assert clearance(obj, children.tool_disks(1, kinds)) == pytest.approx(base - 0.5)

@@ -52,6 +52,7 @@ from cagelearn.planning.result import (
     PlanStats,
     Proposal,
     Provenance,
+    Robustness,
     UnverifiedCandidate,
     quality_key,
     robust_key,
@@ -61,7 +62,7 @@ from cagelearn.planning.robustness import (
     DEFAULT_SHIFT,
     DEFAULT_TURN_DEG,
     object_poses,
-    robustness,
+    robustness_of_many,
 )
 from cagelearn.sampling import MAX_TOOLS, Configurations, band_limits, sample_configurations
 from cagelearn.tools import ToolKind, default_tool_kinds
@@ -473,21 +474,26 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
                 search.network[i] = NetworkScore(float(p), float(q))
     poses = object_poses(robustness_poses, max_shift, max_turn, np.random.default_rng([seed, 2]))
     centre = object_centre(search.obj)
-    n_robust = len(chosen) if robust_top is None else robust_top
-    proposals = []
-    for index in chosen:
-        tools = _tools_of(search, index)
-        figure = None
-        if robustness_poses and len(proposals) < n_robust:
-            figure = robustness(search.full, tools["tool_disks"], poses, max_shift, max_turn,
-                                centre)
-            search.stats.n_label_calls += figure.n_poses
-        if not proposals and rank_by == "quality":
-            search.stats.seconds_to_top1 = search.elapsed()
-        proposals.append(Proposal(
-            rank=len(proposals) + 1, candidate=index, **tools,
-            certificate=search.certificates[index], robustness=figure,
-            network=search.network.get(index), provenance=search.pool.provenance[index]))
+    n_robust = min(len(chosen), len(chosen) if robust_top is None else robust_top)
+    tools = [_tools_of(search, index) for index in chosen]
+    figures: list[Robustness | None] = [None] * len(chosen)
+    if robustness_poses and n_robust:
+        # the top 1 alone (its time is the one that counts), then the rest in one batch, which
+        # keeps both threads busy
+        for part in (slice(0, 1), slice(1, n_robust)):
+            sets = [t["tool_disks"] for t in tools[part]]
+            figures[part] = robustness_of_many(search.full, sets, poses, max_shift, max_turn,
+                                               centre)
+            search.stats.n_label_calls += robustness_poses * len(sets)
+            if part.start == 0 and rank_by == "quality":
+                search.stats.seconds_to_top1 = search.elapsed()
+    elif chosen and rank_by == "quality":
+        search.stats.seconds_to_top1 = search.elapsed()
+    proposals = [
+        Proposal(rank=rank, candidate=index, **tools[rank - 1],
+                 certificate=search.certificates[index], robustness=figures[rank - 1],
+                 network=search.network.get(index), provenance=search.pool.provenance[index])
+        for rank, index in enumerate(chosen, start=1)]
     if rank_by == "robust":
         proposals.sort(key=lambda p: (robust_key(p), p.candidate))
         proposals = [replace(p, rank=r + 1) for r, p in enumerate(proposals)]

@@ -8,9 +8,12 @@ object fixed, so one labeller serves every pose.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
+from cagelearn.caging.labels import CageLabel
 from cagelearn.geometry import Disks, rotation_matrix
 from cagelearn.planning.labelling import ThreadedLabeller
 from cagelearn.planning.result import Robustness
@@ -46,7 +49,21 @@ def robustness(labeller: ThreadedLabeller, tool_disks: Disks, poses: NDArray[np.
                ) -> Robustness:
     """Re-label the cage ``tool_disks`` with the object at each of ``poses`` (``(P, 3)``, about
     ``centre``); ``max_shift`` (units) and ``max_turn`` (radians) are recorded."""
-    labels = labeller.labels([tools_seen_from(tool_disks, p, centre) for p in poses])
+    return robustness_of_many(labeller, [tool_disks], poses, max_shift, max_turn, centre)[0]
+
+
+def robustness_of_many(labeller: ThreadedLabeller, tool_sets: Sequence[Disks],
+                       poses: NDArray[np.float64], max_shift: float, max_turn: float,
+                       centre: NDArray[np.float64] | None = None) -> list[Robustness]:
+    """:func:`robustness` of each cage of ``tool_sets``, all labels in one batch."""
+    seen = [tools_seen_from(tools, p, centre) for tools in tool_sets for p in poses]
+    labels = labeller.labels(seen)
+    n = len(poses)
+    return [_figure(labels[k * n : (k + 1) * n], max_shift, max_turn)
+            for k in range(len(tool_sets))]
+
+
+def _figure(labels: Sequence[CageLabel], max_shift: float, max_turn: float) -> Robustness:
     caged = [lab for lab in labels if lab.in_cage]
     return Robustness(
         n_poses=len(labels),

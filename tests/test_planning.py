@@ -254,3 +254,22 @@ def test_radial_moves_step_straight_away_from_and_towards_the_object():
     base = clearance(obj, parent.tool_disks(0, kinds))
     assert clearance(obj, children.tool_disks(0, kinds)) == pytest.approx(base + 0.5)
     assert clearance(obj, children.tool_disks(1, kinds)) == pytest.approx(base - 0.5)
+
+
+def test_network_screen_chooses_what_is_verified_and_predictions_are_attached(
+        shipped, tiny_checkpoints):
+    from cagelearn.pipeline import CagePipeline
+
+    store, objects, source = shipped
+    rec = objects[0]
+    pipeline = CagePipeline.from_checkpoints(tiny_checkpoints["mask"],
+                                             tiny_checkpoints["clearance"])
+    result = plan_cages(rec.disks, tool_kinds=store.tool_kinds, known=source, a_e=rec.a_e,
+                        budget=SMALL, seed=0, pipeline=pipeline, screen="networks")
+    stats = result.stats
+    assert result.screen == "networks" and result.resolution["screen_cells_per_radius"] is None
+    assert stats.n_network_scored >= stats.n_candidates == stats.n_screened
+    assert stats.n_label_calls == stats.n_verified + stats.n_robustness_labels  # no coarse labels
+    for p in result.proposals:  # still verified by the labeller, with the networks' guess
+        assert p.certificate.in_cage and 0.0 <= p.network.p_cage <= 1.0
+        assert label(rec.disks, p.tool_disks).q_cl == p.certificate.q_cl

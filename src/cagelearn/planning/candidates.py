@@ -10,7 +10,7 @@ datasets'.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -180,13 +180,13 @@ class TransferSource:
         found = closest(self.metric.distances(views), views.angles,
                         min(n_objects, len(self.known)))
         remap = _kind_remap(self.known.tool_kinds, kinds)
-        usable = [np.flatnonzero(np.all((remap[np.maximum(c.kind_ids, 0)] >= 0)
-                                        | (c.kind_ids < 0), axis=1))[:n_cages]
-                  for c in self.known.cages]
-        known = KnownSet(**{**self.known.__dict__,
-                            "cages": [c.take(i) for c, i in zip(self.known.cages, usable,
-                                                                 strict=True)]})
-        cages, ranks = acquired_cages(known, found, n_objects, n_cages)
+        by_object = list(self.known.cages)
+        for obj in found.objects:  # keep the cages whose tools are all of ``kinds``
+            c = by_object[obj]
+            usable = np.all((remap[np.maximum(c.kind_ids, 0)] >= 0) | (c.kind_ids < 0), axis=1)
+            by_object[obj] = c.take(np.flatnonzero(usable))
+        cages, ranks = acquired_cages(replace(self.known, cages=by_object), found, n_objects,
+                                      n_cages)
         ids = np.where(cages.kind_ids >= 0, remap[np.maximum(cages.kind_ids, 0)], -1)
         query_radius = bounding_radius(local)
         parts: list[Configurations] = []

@@ -135,10 +135,10 @@ def _from_polygon(file: Path, exterior: np.ndarray, holes: list[np.ndarray], kee
 def _from_disks(file: Path, array: np.ndarray, keep_units: bool) -> ObjectQuery:
     disks = as_disks(array, f"the disks in {str(file)!r}")
     union = shapely.union_all([Point(x, y).buffer(r, quad_segs=32) for x, y, r in disks])
-    as_single_polygon(union, f"the disks in {str(file)!r}")  # one piece
+    outline = as_single_polygon(union, f"the disks in {str(file)!r}")  # one piece
     if keep_units:
         return ObjectQuery(str(file), "disks", disks, 0.0, 1.0, (0.0, 0.0))
-    centre, _ = polygon_frame(as_single_polygon(union))
+    centre, _ = polygon_frame(outline)
     extent = float(np.max(np.hypot(disks[:, 0] - centre[0], disks[:, 1] - centre[1])
                           + disks[:, 2]))
     scale = DEFAULT_CIRCUMRADIUS / extent

@@ -208,16 +208,13 @@ class _Search:
         if len(indices) == 0:
             return
         if self.screen == "networks":
-            tools = [self.pool.tool_disks(i, self.kinds) for i in indices]
-            p_cage, q_cl = self.pipeline.evaluate_batch(self.obj, tools)
-            self.stats.n_network_scored += len(indices)
+            self.predict([int(i) for i in indices])
             self.stats.n_screened += len(indices)
-            for i, p, q in zip(indices, p_cage, q_cl, strict=True):
-                self.network[int(i)] = NetworkScore(float(p), float(q))
+            for i in indices:
+                p, q = self.network[int(i)].p_cage, self.network[int(i)].q_cl
                 caged = p >= self.pipeline.threshold
-                self.screen_score[int(i)] = (float(q) if caged else np.inf, -float(p))
-                self.screen_info[int(i)] = {"by": "networks", "p_cage": float(p),
-                                            "q_cl": float(q)}
+                self.screen_score[int(i)] = (q if caged else np.inf, -p)
+                self.screen_info[int(i)] = {"by": "networks", "p_cage": p, "q_cl": q}
             return
 
         def keep(i: int, lab: CageLabel) -> None:
@@ -232,6 +229,28 @@ class _Search:
         self.labels(self.coarse, [int(i) for i in indices[:allowed]], 64, keep)
         if allowed < len(indices):
             self.stats.stopped_by = "label_cap"  # verification still gets its reserve
+
+    def sample(self, stream: Sequence[int], n_tools: Sequence[int], a_e: float
+               ) -> NDArray[np.int64]:
+        """Pool ``budget.n_samples`` PC-band configurations drawn from the seeded ``stream``;
+        returns their indices."""
+        configs = sample_configurations(self.obj, self.budget.n_samples, mode="band",
+                                        kinds=self.kinds, rng=np.random.default_rng(stream),
+                                        a_e=a_e, n_tools=n_tools)
+        added = self.add(configs, [Provenance("sampled")] * len(configs))
+        self.stats.n_sampled += len(added)
+        return added
+
+    def predict(self, indices: Sequence[int]) -> None:
+        """The pipeline's predictions for those of ``indices`` it has not scored yet."""
+        missing = [i for i in indices if i not in self.network]
+        if not missing:
+            return
+        tools = [self.pool.tool_disks(i, self.kinds) for i in missing]
+        p_cage, q_cl = self.pipeline.evaluate_batch(self.obj, tools)
+        self.stats.n_network_scored += len(missing)
+        for i, p, q in zip(missing, p_cage, q_cl, strict=True):
+            self.network[i] = NetworkScore(float(p), float(q))
 
     def screened_best(self, indices: NDArray[np.int64], n: int) -> list[int]:
         """Up to ``n`` of ``indices`` that passed the screen, best-screened first."""
@@ -404,10 +423,7 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
     try:
         mark = search.elapsed()
         if b.n_samples:
-            configs = sample_configurations(search.obj, b.n_samples, mode="band",
-                                            kinds=search.kinds, rng=np.random.default_rng(
-                                                [seed, 0]), a_e=a_e, n_tools=n_tools)
-            stats.n_sampled = len(search.add(configs, [Provenance("sampled")] * len(configs)))
+            search.sample([seed, 0], n_tools, a_e)
         if source is not None and b.transfer_objects and b.transfer_cages:
             configs, prov = source.candidates(search.obj, search.kinds, b.transfer_objects,
                                               b.transfer_cages, object_centre(search.obj))
@@ -425,11 +441,7 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
         for extra in range(1, b.extra_sample_rounds + 1):
             if search.caged() or not b.n_samples:
                 break
-            configs = sample_configurations(search.obj, b.n_samples, mode="band",
-                                            kinds=search.kinds, rng=np.random.default_rng(
-                                                [seed, 0, extra]), a_e=a_e, n_tools=n_tools)
-            more = search.add(configs, [Provenance("sampled")] * len(configs))
-            stats.n_sampled += len(more)
+            more = search.sample([seed, 0, extra], n_tools, a_e)
             stats.extra_sample_rounds = extra
             search.score(more, reserve=b.n_verify)
             search.verify(search.screened_best(more, b.n_verify))
@@ -465,13 +477,7 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
     """The verified cages, best first, with robustness and network predictions."""
     chosen = search.distinct(search.caged(), max_shift)[:n_proposals]
     if search.pipeline is not None:
-        missing = [i for i in chosen if i not in search.network]
-        if missing:
-            tools = [search.pool.tool_disks(i, search.kinds) for i in missing]
-            p_cage, q_cl = search.pipeline.evaluate_batch(search.obj, tools)
-            search.stats.n_network_scored += len(missing)
-            for i, p, q in zip(missing, p_cage, q_cl, strict=True):
-                search.network[i] = NetworkScore(float(p), float(q))
+        search.predict(chosen)
     poses = object_poses(robustness_poses, max_shift, max_turn, np.random.default_rng([seed, 2]))
     centre = object_centre(search.obj)
     n_robust = min(len(chosen), len(chosen) if robust_top is None else robust_top)

@@ -159,15 +159,9 @@ class Proposal:
         """A JSON-ready dict (arrays as nested lists)."""
         return {
             "rank": self.rank,
-            "candidate": self.candidate,
-            "verified": True,
-            "tool_kinds": list(self.tool_kinds),
-            "tool_poses": np.asarray(self.tool_poses).tolist(),
-            "tool_disks": np.asarray(self.tool_disks).tolist(),
-            "certificate": asdict(self.certificate),
+            **_candidate_json(self, verified=True),
             "robustness": None if self.robustness is None else asdict(self.robustness),
             "network": None if self.network is None else asdict(self.network),
-            "provenance": _without_none(asdict(self.provenance)),
         }
 
 
@@ -194,14 +188,8 @@ class UnverifiedCandidate:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict, marked ``"verified": false``."""
         return {
-            "candidate": self.candidate,
-            "verified": False,
-            "tool_kinds": list(self.tool_kinds),
-            "tool_poses": np.asarray(self.tool_poses).tolist(),
-            "tool_disks": np.asarray(self.tool_disks).tolist(),
+            **_candidate_json(self, verified=False),
             "screen": dict(self.screen),
-            "certificate": None if self.certificate is None else asdict(self.certificate),
-            "provenance": _without_none(asdict(self.provenance)),
         }
 
 
@@ -286,6 +274,19 @@ class PlanResult:
             "seed": self.seed,
             "stats": asdict(self.stats),
         }
+
+
+def _candidate_json(entry: Proposal | UnverifiedCandidate, verified: bool) -> dict[str, Any]:
+    """The fields proposals and unverified candidates share, JSON-ready."""
+    return {
+        "candidate": entry.candidate,
+        "verified": verified,
+        "tool_kinds": list(entry.tool_kinds),
+        "tool_poses": np.asarray(entry.tool_poses).tolist(),
+        "tool_disks": np.asarray(entry.tool_disks).tolist(),
+        "certificate": None if entry.certificate is None else asdict(entry.certificate),
+        "provenance": _without_none(asdict(entry.provenance)),
+    }
 
 
 def _without_none(entries: dict[str, Any]) -> dict[str, Any]:

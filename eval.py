@@ -42,8 +42,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         out_dir=Path(cfg.paths.output_dir),
         seed=int(cfg.seed),
         data_root=Path(cfg.data_root),
-        mask_model=Path(cfg.models.mask),
-        clearance_model=Path(cfg.models.clearance),
+        mask_model=str(cfg.models.mask),
+        clearance_model=str(cfg.models.clearance),
         device=str(cfg.device),
     )
     context.out_dir.mkdir(parents=True, exist_ok=True)

@@ -26,13 +26,14 @@ from lightning.pytorch.loggers import Logger, TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 
 from cagelearn.callbacks import TrainingThroughput
-from cagelearn.checkpoints import read_checkpoint
+from cagelearn.checkpoints import read_checkpoint, store_calibration
 from cagelearn.runtime import resolve_num_threads
 
 log = logging.getLogger(__name__)
 
 METRICS_FILE = "metrics.json"
 CURVES_FILE = "test_curves.json"
+CALIBRATION_FILE = "calibration.json"
 
 
 def instantiate_all(cfg: DictConfig | None) -> list[Any]:
@@ -65,7 +66,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     ``test/...`` metrics, ``monitor`` (the name of the monitored metric), ``best/<monitor>``
     (its best validation value), ``best_model_path``, ``global_step`` and, with the
     ``throughput`` callback, ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``. The
-    mask task also writes the test F1 / accuracy curves to ``test_curves.json``.
+    mask task also writes the test F1 / accuracy curves to ``test_curves.json`` and, with
+    ``calibrate``, its calibration (stored in the best checkpoint too, ``calibration.json``,
+    ``reliability.png``) and the natural-prevalence ``test/natural_...`` metrics.
     """
     lightning.seed_everything(cfg.seed, workers=True)
     num_threads = resolve_num_threads(cfg.num_threads)
@@ -120,6 +123,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     for callback in callbacks:
         if isinstance(callback, TrainingThroughput):
             metrics.update(callback.summary())
+    if trainer.is_global_zero and cfg.test and cfg.task.name == "mask" and cfg.calibrate:
+        metrics.update(calibrate(model, datamodule, best_path, Path(cfg.paths.output_dir),
+                                 trainer.loggers))
     if trainer.is_global_zero:
         write_metrics(Path(cfg.paths.output_dir) / METRICS_FILE, metrics)
         curve = getattr(model, "test_curve", None) if cfg.test else None
@@ -127,6 +133,29 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             write_metrics(Path(cfg.paths.output_dir) / CURVES_FILE, curve.to_dict())
         log.info("metrics: %s", json.dumps(metrics, sort_keys=True))
     return metrics
+
+
+def calibrate(model: Any, datamodule: Any, best_path: str, out_dir: Path,
+              loggers: list[Logger]) -> dict[str, float]:
+    """Calibrate the tested CageMaskNN on the natural val split (cagelearn.models.calibrate):
+    store the calibration in the best checkpoint, write ``calibration.json`` and the reliability
+    diagram; return the calibration metrics."""
+    from cagelearn.models.calibrate import calibrate_mask, reliability_figure
+    from cagelearn.plotting.io import save_figure
+
+    outcome = calibrate_mask(model, datamodule)
+    if best_path:
+        store_calibration(best_path, outcome.calibration)
+    write_metrics(out_dir / CALIBRATION_FILE, outcome.calibration.to_dict())
+    prevalence = outcome.metrics["test/natural_prevalence"]
+    for logger in loggers:
+        if isinstance(logger, TensorBoardLogger):
+            figure = reliability_figure(outcome.before, outcome.after, prevalence)
+            logger.experiment.add_figure("test/reliability", figure)
+    save_figure(reliability_figure(outcome.before, outcome.after, prevalence),
+                out_dir / "reliability.png")
+    log.info("calibration: %s", json.dumps(outcome.calibration.to_dict()))
+    return outcome.metrics
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")

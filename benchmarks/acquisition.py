@@ -34,10 +34,9 @@ from cagelearn.render import render_object
 def _encoder(path: str | None):
     """The VAE encoder of ``path``, or of an untrained default-size VAE (eval mode)."""
     if path:
-        from cagelearn.evaluation.context import resolve_checkpoint
-        from cagelearn.models.vae import load_encoder
+        from cagelearn.checkpoints import load_encoder
 
-        return load_encoder(resolve_checkpoint(path))
+        return load_encoder(path)
     from cagelearn.models.vae import VAE
 
     net = VAE().eval()
@@ -52,7 +51,8 @@ def _encoder(path: str | None):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n-known", type=int, default=600)
-    parser.add_argument("--vae", default=None, help="VAE checkpoint or train.py run directory")
+    parser.add_argument("--vae", default=None,
+                        help="VAE: pretrained, a checkpoint or a train.py run directory")
     args = parser.parse_args()
     store = DatasetStore.open(SHIPPED_DATASETS["pc_band"])
     disks = [rec.disks for rec in store.objects]

@@ -55,7 +55,6 @@ from cagelearn.acquisition.transfer import judge
 from cagelearn.acquisition.views import query_views
 from cagelearn.data.store import DatasetStore
 from cagelearn.datasets import SHIPPED_DATASETS
-from cagelearn.evaluation.context import resolve_checkpoint
 from cagelearn.geometry import Disks
 from cagelearn.pipeline import CagePipeline
 from cagelearn.planning import PlanBudget, TransferSource, plan_cages
@@ -250,8 +249,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--ablation-samples", type=int, default=PlanBudget().n_samples,
                         help="the one budget of the no_refine and no_transfer modes")
     parser.add_argument("--refine-rounds", type=int, default=PlanBudget().refine_rounds)
-    parser.add_argument("--mask", default="outputs/models/pc_band/mask")
-    parser.add_argument("--clearance", default="outputs/models/pc_band/clearance")
+    parser.add_argument("--mask", default="pretrained")
+    parser.add_argument("--clearance", default="pretrained")
     parser.add_argument("--n-max", type=int, default=None, help="objects per set at most")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="labeller and torch threads")
@@ -275,8 +274,7 @@ def main(argv: Sequence[str] | None = None) -> None:
 
     pipeline = None
     if "networks" in args.modes:
-        pipeline = CagePipeline.from_checkpoints(resolve_checkpoint(args.mask),
-                                                 resolve_checkpoint(args.clearance))
+        pipeline = CagePipeline.from_checkpoints(args.mask, args.clearance)
     results: dict[str, dict[str, dict[str, Any]]] = {}
     rows_out: dict[str, dict[str, list[dict[str, Any]]]] = {}
     done_file = args.out / "rows_done.json"  # a rerun skips the (set, mode) runs it holds

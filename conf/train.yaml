@@ -22,5 +22,6 @@ seed: 0                   # lightning.seed_everything(seed, workers=True); also 
 ckpt_path: null           # a checkpoint to resume from exactly (model, optimizer, loops, callbacks)
 train: true               # fit the model
 test: true                # then test the best checkpoint (the last weights if none was saved)
+calibrate: true           # mask task: fit p_cage's calibration on the natural val split after testing
 num_threads: auto         # torch threads: auto = the cores idle at start (1 on a busy machine); N; null = one per core
 float32_matmul_precision: high   # torch.set_float32_matmul_precision, applied on CUDA machines only

@@ -30,6 +30,8 @@ def params_from_config(cfg: DictConfig) -> GenerationParams:
         gamma=float(cfg.dataset.gamma),
         max_disks=cfg.max_disks,
         split=tuple(float(s) for s in cfg.split),
+        mesh_fraction=float(cfg.mesh_fraction),
+        mesh_slice=str(cfg.mesh_slice),
         configs_per_shard=cfg.configs_per_shard,
         workers=cfg.workers,
         backend=str(cfg.backend),

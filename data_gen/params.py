@@ -11,7 +11,7 @@ from typing import Any
 from cagelearn.caging import METHODS
 from cagelearn.geometry import WORKSPACE_HALF
 from cagelearn.sampling import MAX_TOOLS
-from cagelearn.shapes import SIZE_RANGE
+from cagelearn.shapes import SIZE_RANGE, ShapeMix
 from cagelearn.tools import ToolKind, default_tool_kinds
 
 MODES = ("general", "band")
@@ -40,6 +40,8 @@ class GenerationParams:
     gamma: float = 6.0
     max_disks: int = 100
     split: tuple[float, float, float] = (0.8, 0.1, 0.1)
+    mesh_fraction: float = 0.0
+    mesh_slice: str = "projection"
     configs_per_shard: int = 20000
     workers: int = 1
     backend: str = "local"
@@ -53,6 +55,10 @@ class GenerationParams:
         """The tool kinds in use, in the order of ``tool_kind_names`` (kind ids index this)."""
         by_name = {k.name: k for k in default_tool_kinds(self.tool_diameter)}
         return tuple(by_name[n] for n in self.tool_kind_names)
+
+    def shape_mix(self) -> ShapeMix:
+        """A fresh :class:`ShapeMix` of these parameters (its skip counter starts empty)."""
+        return ShapeMix(self.mesh_fraction, self.mesh_slice)
 
     def content_dict(self) -> dict[str, Any]:
         """The parameters that determine the dataset's content (stored in its manifest)."""
@@ -108,6 +114,10 @@ def _validate(p: GenerationParams) -> None:
         _fail("dataset.gamma", p.gamma, "must be > 0")
     if len(p.split) != 3 or any(s < 0 for s in p.split) or abs(sum(p.split) - 1) > 1e-9:
         _fail("split", list(p.split), "three fractions (train, val, test) >= 0 summing to 1")
+    try:
+        p.shape_mix()
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("bad ", "bad parameter ", 1)) from None
     _validate_out_dir(p.out_dir)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import warnings
 from collections.abc import Callable, Iterable
 
 import numpy as np
@@ -29,19 +30,39 @@ _SPLIT_STREAM = 0x5B117  # a fixed stream id: the split is independent of the sa
 
 
 def split_objects(n_objects: int, fractions: tuple[float, float, float], seed: int) -> list[str]:
-    """Seeded train/val/test assignment of object indices ``0..n_objects-1``."""
-    order = np.random.default_rng([seed, _SPLIT_STREAM]).permutation(n_objects)
-    n_val = round(fractions[1] * n_objects)
-    n_test = round(fractions[2] * n_objects)
-    names = np.array(["train"] * n_objects, dtype=object)
-    names[order[:n_val]] = "val"
-    names[order[n_val : n_val + n_test]] = "test"
-    return [str(s) for s in names]
+    """Seeded train/val/test assignment of object indices ``0..n_objects-1``.
+
+    Prefix-stable: indices go in blocks of the smallest size ``b`` <= 100 in which the fractions
+    are whole counts (10 for 0.8/0.1/0.1), each block a seeded shuffle of those counts. Object
+    ``i``'s split so depends on ``(seed, i, fractions)`` alone: a smaller dataset of the same seed
+    (the shipped one) puts each object where a larger one (the cpu or paper preset) does, and
+    networks trained on a preset never see the shipped data's val and test objects.
+    """
+    block = _block_size(fractions)
+    n_val, n_test = round(fractions[1] * block), round(fractions[2] * block)
+    pattern = np.array(["val"] * n_val + ["test"] * n_test + ["train"] * (block - n_val - n_test))
+    names: list[str] = []
+    for k in range(-(-n_objects // block)):
+        order = np.random.default_rng([seed, _SPLIT_STREAM, k]).permutation(block)
+        names.extend(str(s) for s in pattern[order])
+    return names[:n_objects]
+
+
+def _block_size(fractions: tuple[float, float, float], largest: int = 100) -> int:
+    """Smallest block size in which every fraction is a whole count (``largest`` if none)."""
+    for size in range(1, largest + 1):
+        if all(abs(f * size - round(f * size)) < 1e-9 for f in fractions):
+            return size
+    return largest
 
 
 def plan_jobs(params: GenerationParams) -> list[ObjectJob]:
     """One job per object, in index order."""
-    shapes = generate_library(params.n_objects, params.seed)
+    mix = params.shape_mix()
+    shapes = generate_library(params.n_objects, params.seed, mix)
+    if mix.skipped:
+        counts = ", ".join(f"{n} {why}" for why, n in sorted(mix.skipped.items()))
+        warnings.warn(f"skipped {mix.skipped.total()} mesh draws ({counts}); redrawn", stacklevel=2)
     splits = split_objects(params.n_objects, params.split, params.seed)
     return [
         ObjectJob(index=i, shape=s, split=splits[i], params=params)

@@ -1,7 +1,9 @@
 """``python -m data_gen.stats [ROOT ...]``: counts, C_cage fraction, Fig. 7-style Q_cl histogram.
 
-Without arguments it reads the shipped datasets. Prints one table row per dataset and writes
-``outputs/stats/qcl_histogram.png`` (Q_cl of C_cage configurations, one colour per dataset).
+Without arguments it reads the shipped datasets. Prints one table row per dataset, then the
+C_cage rate per shape source (mesh silhouettes, procedural families, glyphs) beside the
+paper's, and writes ``outputs/stats/qcl_histogram.png`` (Q_cl of C_cage configurations, one
+colour per dataset).
 """
 
 from __future__ import annotations
@@ -63,6 +65,40 @@ def dataset_stats(root: Path) -> DatasetStats:
     )
 
 
+PAPER_CAGE_RATE = {"pc_general": 124_435 / 19_055_000, "pc_band": 0.034}
+"""The paper's C_cage fractions (Sec. 6: PC-general 124,435 of 19.06 M; PC-band 3.4 %)."""
+
+SOURCES = ("mesh", "procedural", "glyph")
+SOURCE_HEADER = ("| dataset | source | objects | configurations | in C_cage | paper (all "
+                 "objects) |\n|---|---|---|---|---|---|")
+
+
+def source_of(family: str) -> str:
+    """The shape source of a family: ``mesh``, ``glyph`` or ``procedural``."""
+    return family if family in ("mesh", "glyph") else "procedural"
+
+
+def source_rows(root: Path) -> list[str]:
+    """Table rows of the C_cage rate per shape source of the dataset at ``root``, and overall."""
+    store = DatasetStore.open(root)
+    shard = store.load_all()
+    source = {r.index: source_of(r.family) for r in store.objects}
+    per_row = np.array([source[int(i)] for i in shard.object_index])
+    name = store.manifest.name
+    paper = PAPER_CAGE_RATE.get(name)
+    paper_text = "-" if paper is None else f"{100 * paper:.2f} %"
+    rows = []
+    for src in (*SOURCES, "all"):
+        picked = np.ones(per_row.size, bool) if src == "all" else per_row == src
+        if not picked.any():
+            continue
+        n_objects = len(source) if src == "all" else sum(v == src for v in source.values())
+        rate = float(np.mean(shard.labels.in_cage[picked]))
+        rows.append(f"| {name} | {src} | {n_objects} | {int(picked.sum())} | "
+                    f"{100 * rate:.2f} % | {paper_text} |")
+    return rows
+
+
 def plot_histogram(stats: list[DatasetStats], out: Path) -> Path:
     """Histogram of Q_cl over C_cage configurations, one colour per dataset (Fig. 7)."""
     fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -89,6 +125,10 @@ def main() -> None:
     print(HEADER)
     for s in stats:
         print(s.row())
+    print()
+    print(SOURCE_HEADER)
+    for root in roots:
+        print("\n".join(source_rows(root)))
     print(f"histogram: {plot_histogram(stats, args.out)}")
 
 

@@ -20,6 +20,9 @@ tool_diameter: 4.0       # ct_d, workspace units
 tool_kinds: [disk, short_bar, long_bar]
 n_tools: [3, 4]
 max_disks: 100
+mesh_fraction: 0.5       # objects that are silhouettes of pybullet_data's grasping meshes (the rest
+                         # procedural + glyphs); needs the extra cagelearn[meshes]
+mesh_slice: projection   # projection (top-down silhouette in a stable resting pose) | section
 split: [0.8, 0.1, 0.1]   # train / val / test fractions of objects (disjoint)
 configs_per_shard: 20000
 

@@ -8,9 +8,9 @@ seed: 0                   # every random draw of the task derives from it
 num_threads: auto         # torch threads: auto = the cores idle at start; N; null = one per core
 device: cpu               # where the networks run: cpu or cuda
 data_root: ${paths.data_dir}/pc_band   # the dataset the task draws objects and labels from
-models:                   # checkpoint files or train.py run directories (best checkpoint used)
-  mask: ${paths.log_dir}/models/pc_band/mask
-  clearance: ${paths.log_dir}/models/pc_band/clearance
+models:                   # pretrained (the shipped networks), checkpoint files or train.py run dirs
+  mask: pretrained
+  clearance: pretrained
 query: null               # task=acquisition: a photo/mask, polygon or disks file to propose cages for
 
 paths:

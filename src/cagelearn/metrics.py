@@ -26,8 +26,12 @@ from torchmetrics.classification import (
     BinaryAccuracy,
     BinaryAUROC,
     BinaryAveragePrecision,
+    BinaryCalibrationError,
     BinaryF1Score,
 )
+
+ECE_BINS = 15
+"""Equal-width probability bins of the expected calibration error (torchmetrics' default)."""
 
 DEFAULT_N_THRESHOLDS = 101
 """Thresholds ``0, 0.01, ..., 1`` of the F1 / accuracy curves."""
@@ -166,6 +170,7 @@ class MaskMetrics(nn.Module):
                 "ap": BinaryAveragePrecision(),
                 "f1": BinaryF1Score(threshold),
                 "acc": BinaryAccuracy(threshold),
+                "ece": BinaryCalibrationError(n_bins=ECE_BINS, norm="l1"),
             }
         )
         self.mse = MeanSquaredError()
@@ -181,7 +186,8 @@ class MaskMetrics(nn.Module):
         self.curves.update(probs, labels)
 
     def compute(self) -> dict[str, float]:
-        """``{"auroc", "ap", "f1", "acc", "mse"}`` over everything added since the last reset."""
+        """``{"auroc", "ap", "f1", "acc", "ece", "mse"}`` over everything added since the last
+        reset (``ece``: expected calibration error over ``ECE_BINS`` equal-width bins)."""
         values = {name: float(v) for name, v in self.scores.compute().items()}
         values["mse"] = float(self.mse.compute())
         return values

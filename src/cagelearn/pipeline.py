@@ -2,8 +2,10 @@
 
 ``CagePipeline`` renders a scene (object and tool disk unions, workspace units) into the
 ``(2, 64, 64)`` network input, asks the mask network for the probability ``p_cage`` that the
-configuration is in C_cage and, where ``p_cage >= threshold``, the clearance network for Q_cl
-(workspace units); elsewhere ``q_cl = -1``.
+configuration is in C_cage (calibrated to the sampler's natural C_cage rate when the network
+carries a :class:`~cagelearn.calibration.Calibration`) and, where ``p_cage >= threshold``, the
+clearance network for Q_cl (workspace units); elsewhere ``q_cl = -1``.
+``CagePipeline.from_pretrained()`` gives the shipped networks (docs/pretrained.md).
 """
 
 from __future__ import annotations
@@ -11,14 +13,14 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from os import PathLike
 
 import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 from torch import nn
 
-from cagelearn.checkpoints import load_model
+from cagelearn.calibration import Calibration
+from cagelearn.checkpoints import PRETRAINED, ModelRef, load_calibration, load_model
 from cagelearn.geometry import as_disks
 from cagelearn.models.lit import CageLitModule
 from cagelearn.render import NETWORK_INPUT_SIZE, render_disks, render_disks_batch
@@ -64,11 +66,13 @@ class CagePipeline:
     Args:
         mask_model: maps images ``(B, 2, 64, 64)`` float32 to ``p_cage`` ``(B,)``.
         clearance_model: maps images ``(B, 2, 64, 64)`` float32 to Q_cl ``(B,)`` (workspace units).
-        threshold: ``p_cage`` at or above which a configuration counts as caged, in (0, 1).
+        threshold: ``p_cage`` at or above which a configuration counts as caged, in (0, 1);
+            None: the calibration's threshold (chosen on val), else 0.5.
         device: where the models run.
         chunk_size: configurations rendered and run through the networks at a time. On a CPU,
             chunks of a few hundred stay in cache and run ~1.5x faster than one batch of
             thousands (docs/training.md).
+        calibration: maps the mask network's raw probability to ``p_cage`` (None: as it is).
 
     Chunks of at most :data:`SMALL_BATCH` configurations go through frozen TorchScript copies
     of the models that are CageLitModules (same outputs), made on first use: build a new
@@ -79,10 +83,13 @@ class CagePipeline:
         self,
         mask_model: nn.Module,
         clearance_model: nn.Module,
-        threshold: float = 0.5,
+        threshold: float | None = None,
         device: str | torch.device = "cpu",
         chunk_size: int = DEFAULT_CHUNK_SIZE,
+        calibration: Calibration | None = None,
     ) -> None:
+        if threshold is None:
+            threshold = calibration.threshold if calibration is not None else 0.5
         if not 0 < threshold < 1:
             raise ValueError(f"threshold must lie strictly between 0 and 1, got {threshold!r}")
         if not isinstance(chunk_size, int) or chunk_size < 1:
@@ -92,6 +99,7 @@ class CagePipeline:
         self.mask_model = mask_model.to(self.device).eval()
         self.clearance_model = clearance_model.to(self.device).eval()
         self.threshold = float(threshold)
+        self.calibration = calibration
         self._small_batch_models: tuple[nn.Module, nn.Module] | None = None
         self._object_key: bytes | None = None
         self._object_image: NDArray[np.float32] | None = None
@@ -99,21 +107,41 @@ class CagePipeline:
     @classmethod
     def from_checkpoints(
         cls,
-        mask: str | PathLike[str],
-        clearance: str | PathLike[str],
+        mask: ModelRef,
+        clearance: ModelRef,
         device: str | torch.device = "cpu",
-        threshold: float = 0.5,
+        threshold: float | None = None,
         chunk_size: int = DEFAULT_CHUNK_SIZE,
+        calibrated: bool = True,
     ) -> CagePipeline:
-        """The pipeline of a mask-task and a clearance-task CageLitModule checkpoint (loaded with
-        ``weights_only=True``; a file of the wrong kind raises ``ValueError`` naming it)."""
+        """The pipeline of a mask-task and a clearance-task CageLitModule, each named by a model
+        reference (``"pretrained"``, a checkpoint file or a ``train.py`` run directory; loaded
+        with ``weights_only=True``; a file of the wrong kind raises ``ValueError`` naming it).
+        ``calibrated``: use the mask network's calibration if it carries one."""
         return cls(
             load_model(mask, task="mask", device=device),
             load_model(clearance, task="clearance", device=device),
             threshold=threshold,
             device=device,
             chunk_size=chunk_size,
+            calibration=load_calibration(mask) if calibrated else None,
         )
+
+    @classmethod
+    def from_pretrained(
+        cls,
+        device: str | torch.device = "cpu",
+        threshold: float | None = None,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+    ) -> CagePipeline:
+        """The shipped CageMaskNN (calibrated) and CageClearanceNN, checksum-verified (see
+        docs/pretrained.md for their data, training and test metrics)."""
+        return cls.from_checkpoints(PRETRAINED, PRETRAINED, device, threshold, chunk_size)
+
+    def with_threshold(self, threshold: float) -> CagePipeline:
+        """A pipeline of the same networks and calibration at another ``threshold``."""
+        return CagePipeline(self.mask_model, self.clearance_model, threshold, self.device,
+                            self.chunk_size, self.calibration)
 
     def object_image(self, object_disks: ArrayLike) -> NDArray[np.float32]:
         """The object channel ``(64, 64)`` (read-only); the last object's image is kept and
@@ -157,7 +185,7 @@ class CagePipeline:
             for start in range(0, x.shape[0], self.chunk_size):
                 chunk = x[start : start + self.chunk_size]
                 mask_model, clearance_model = self._models_for(chunk.shape[0])
-                p = mask_model(chunk).double().cpu()
+                p = self._calibrated(mask_model(chunk).double().cpu())
                 p_cage[start : start + chunk.shape[0]] = p
                 caged = p >= self.threshold
                 if bool(caged.all()):
@@ -168,6 +196,12 @@ class CagePipeline:
                     q = clearance_model(chunk[rows.to(self.device)]).double().cpu()
                     q_cl[start + rows] = q
         return p_cage.numpy(), q_cl.numpy()
+
+    def _calibrated(self, p: torch.Tensor) -> torch.Tensor:
+        """``p_cage`` of the mask network's raw probabilities (float64)."""
+        if self.calibration is None:
+            return p
+        return torch.from_numpy(self.calibration(p.numpy()))
 
     def _models_for(self, batch: int) -> tuple[nn.Module, nn.Module]:
         """The (mask, clearance) models to run on a chunk of ``batch`` configurations."""

@@ -3,14 +3,14 @@
 _target_: cagelearn.evaluation.acquisition.AcquisitionTask
 n_queries: null              # null: the dataset's test objects; more: topped up with new shapes
 metrics: [vae, hausdorff, hamming, random]
-vae: ${paths.log_dir}/models/vae_pc_band   # VAE checkpoint or train.py run dir
+vae: pretrained              # the shipped VAE, a VAE checkpoint or a train.py run dir
 # Network re-ranking (beyond the paper), one row per candidate order (needs models.*; []: none):
 # retrieval = the retrieval's order, CageMaskNN filters; clearance = by CageClearanceNN's Q_cl
 rerank: [retrieval, clearance]
 rerank_metric: hamming       # candidates come from this retrieval's closest objects
 rerank_objects: 5
 rerank_cages: 1              # best partial cages per object among the candidates (val: 1 best)
-threshold: 0.5               # CageMaskNN's C_cage threshold (chosen on the cpu preset's val split)
+threshold: null                # p_cage threshold; null: the calibrated mask network's (chosen on val)
 top_objects: 5
 top_cages: 5
 n_rotations: 360

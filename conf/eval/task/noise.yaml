@@ -4,7 +4,7 @@
 _target_: cagelearn.evaluation.noise.NoiseTask
 n_queries: null              # null: the dataset's test objects
 metrics: [vae, hamming]
-vae: ${paths.log_dir}/models/vae_pc_band   # VAE checkpoint or train.py run dir
+vae: pretrained              # the shipped VAE, a VAE checkpoint or a train.py run dir
 salt_pepper: [0.005, 0.01, 0.05, 0.1]      # fraction of pixels set to 0 or 1
 blur: [11, 21, 41, 61]                     # Gaussian kernel sizes; sigma as OpenCV computes it
 n_rotations: 360

@@ -4,6 +4,6 @@ _target_: cagelearn.evaluation.placement.PlacementTask
 n_objects: 3      # novel (split) objects with a C_cage configuration of n_tools tools
 n_tools: 4        # tools of the base configuration; n_tools - 1 stay fixed
 grid: 64          # placements per side (grid x grid per heatmap, over the whole workspace)
-threshold: 0.5    # p_cage at or above which a placement counts as caged
+threshold: null     # p_cage threshold; null: the calibrated mask network's (chosen on val)
 repeats: 3        # timed runs per heatmap (median)
 split: test       # where the objects come from

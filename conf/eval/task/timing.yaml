@@ -8,4 +8,4 @@ grid_configs: 200      # test configurations timed with the grid labeller
 cage_configs: 20       # C_cage configurations timed with the grid labeller
 rrt_configs: 3         # configurations timed with Alg. 1 (mix and C_cage each)
 rrt_iterations: 10000  # RRT cap timed; the paper's 4,000,000 is extrapolated from it
-threshold: 0.5         # pipeline threshold of the typical-case row
+threshold: null          # p_cage threshold; null: the calibrated mask network's (chosen on val)

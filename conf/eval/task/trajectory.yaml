@@ -8,4 +8,4 @@ steps: 80               # configurations per trajectory
 gap_far: 6.0            # largest tool-object clearance along a trajectory (workspace units)
 gap_near: 1.0           # smallest tool-object clearance (above the grid labeller's tolerance)
 swirl: 0.8              # turn of the four tools about the object (radians)
-threshold: 0.5          # p_cage at or above which a configuration counts as caged
+threshold: null           # p_cage threshold; null: the calibrated mask network's (chosen on val)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
 from cagelearn.geometry import Disks
-from cagelearn.shapes import library_shape
+from cagelearn.shapes import ShapeMix, library_shape
 
 
 @dataclass(frozen=True)
@@ -38,8 +38,10 @@ def novel_queries(store: DatasetStore, n_queries: int | None = None, split: str 
     params = store.manifest.params
     seed, start = int(params["seed"]), int(params["n_objects"])
     max_disks = int(params.get("max_disks", 100))
+    mix = ShapeMix(float(params.get("mesh_fraction", 0.0)), str(params.get("mesh_slice",
+                                                                           "projection")))
     for index in range(start, start + n - len(queries)):
-        shape = library_shape(seed, index)
+        shape = library_shape(seed, index, mix)
         approximation = approximate_by_disks(shape.polygon, max_disks=max_disks)
         queries.append(QueryObject(shape.id, shape.family, approximation.disks,
                                    float(approximation.a_e)))

@@ -124,6 +124,10 @@ class CageDataModule(L.LightningDataModule):
             )
             candidates[split] = rows
         self.datasets, self._candidates, self._objects = datasets, candidates, objects
+        self.natural_datasets = {
+            split: CageDataset(object_disks, shard, store.tool_kinds, rows)
+            for split, rows in candidates.items()
+        }
 
     def _rng(self, use: str) -> np.random.Generator:
         return np.random.default_rng([self.seed, _STREAMS[use]])
@@ -154,6 +158,15 @@ class CageDataModule(L.LightningDataModule):
     def test_dataloader(self) -> DataLoader:
         """Batches of the test set, in set order."""
         return self._loader("test")
+
+    def natural_dataloader(self, split: str) -> DataLoader:
+        """Batches of every labelled configuration of ``split``'s objects, unturned, in shard
+        order: the split at the sampler's natural C_cage prevalence (for calibration)."""
+        if split not in SPLITS:
+            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        self.setup()
+        return split_loader(self.natural_datasets[split], self.batch_size, False, self.seed,
+                            self.num_workers, self.pin_memory)
 
     def summary(self) -> dict[str, Any]:
         """Plain-typed description for logging: dataset, task and, per split, ``objects``, the

@@ -33,8 +33,9 @@ from cagelearn.acquisition.scoring import (
 from cagelearn.acquisition.tables import write_table2
 from cagelearn.acquisition.transfer import CageOutcome, collision_free, judge, tool_disk_list
 from cagelearn.acquisition.views import DEFAULT_ROTATIONS, QueryViews, query_views
+from cagelearn.checkpoints import load_encoder
 from cagelearn.data.store import DatasetStore
-from cagelearn.evaluation.context import EvalContext, resolve_checkpoint
+from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.proposals import (
     proposals_figure,
     query_header,
@@ -59,29 +60,15 @@ PLANNER_ROW = "planner"
 PROPOSERS = ("planner", "retrieval")
 """What proposes cages for a ``query`` file: the planner, or the paper's retrieval alone."""
 
-TRAIN_VAE = "python train.py model=vae hydra.run.dir=outputs/models/vae_pc_band"
-"""The command that trains the default VAE of the acquisition tasks (docs/vae.md)."""
-
-
 def load_metrics(names: Sequence[str], known: KnownSet, vae: str | Path, device: str
                  ) -> dict[str, Metric | None]:
     """The metrics called ``names`` over ``known`` (``"random"`` maps to None); the VAE's
-    encoder is loaded from ``vae`` (checkpoint or run dir) only if ``"vae"`` is asked for."""
+    encoder is loaded from the model reference ``vae`` (``"pretrained"``, a checkpoint or a run
+    dir) only if ``"vae"`` is asked for."""
     unknown = [n for n in names if n not in METRICS]
     if unknown or not names:
         raise ValueError(f"metrics must be a non-empty list of {METRICS}, got {list(names)}")
-    encoder = None
-    if "vae" in names:
-        try:
-            path = resolve_checkpoint(vae)
-        except FileNotFoundError:
-            raise FileNotFoundError(
-                f"no VAE checkpoint at {vae}; train one with\n  {TRAIN_VAE}\nor pass "
-                "task.vae=PATH, or leave the VAE out: task.metrics=[hausdorff,hamming,random]"
-            ) from None
-        from cagelearn.models.vae import load_encoder
-
-        encoder = load_encoder(path, device=device)
+    encoder = load_encoder(vae, device=device) if "vae" in names else None
     return {n: None if n == "random" else make_metric(n, known, encoder) for n in names}
 
 
@@ -130,7 +117,8 @@ class AcquisitionTask:
             planner's transferred cages) come from.
         rerank_objects, rerank_cages: candidates = the best ``rerank_cages`` partial cages of
             each of the ``rerank_objects`` closest objects.
-        threshold: the mask network's C_cage threshold in the re-ranking.
+        threshold: the mask network's C_cage threshold in the re-ranking (None: the calibrated
+            network's, chosen on val).
         top_objects, top_cages: Table 2's top 5 objects and 5 cages per object.
         n_rotations: rotations each query is compared in.
         known_split, query_split: the dataset splits of the known and the novel objects.
@@ -164,7 +152,7 @@ class AcquisitionTask:
         rerank_metric: str = "hamming",
         rerank_objects: int = 5,
         rerank_cages: int = 1,
-        threshold: float = 0.5,
+        threshold: float | None = None,
         top_objects: int = 5,
         top_cages: int = 5,
         n_rotations: int = DEFAULT_ROTATIONS,

@@ -35,7 +35,6 @@ from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.scenes import NamedObject, named_objects
 from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD
 from cagelearn.geometry import Disks
-from cagelearn.pipeline import CagePipeline
 from cagelearn.plotting.io import save_figure
 from cagelearn.plotting.scene import draw_scene
 from cagelearn.sampling import sample_configurations
@@ -215,8 +214,7 @@ class EscapeTask:
     ) -> list[NDArray[np.float64]]:
         """CageClearanceNN's Q_cl of every configuration (the mask network not consulted)."""
         pipe = context.pipeline()
-        worst = CagePipeline(pipe.mask_model, pipe.clearance_model,
-                             threshold=WORST_CASE_THRESHOLD, device=pipe.device)
+        worst = pipe.with_threshold(WORST_CASE_THRESHOLD)
         return [worst.evaluate_batch(obj.disks, [np.concatenate(t) for t in cage.tools])[1]
                 for obj, cage in zip(objects, cages, strict=True)]
 

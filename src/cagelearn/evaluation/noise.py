@@ -58,7 +58,7 @@ class NoiseTask:
     Args:
         n_queries: novel objects (default: the dataset's ``query_split``; see AcquisitionTask).
         metrics: image metrics among ``vae`` and ``hamming``.
-        vae: the VAE checkpoint or ``train.py`` run dir (needed for ``vae``).
+        vae: the VAE: ``"pretrained"``, a checkpoint or a ``train.py`` run dir (for ``vae``).
         salt_pepper: fractions of pixels replaced by salt or pepper.
         blur: Gaussian kernel sizes (odd; sigma as OpenCV computes it).
         n_rotations, known_split, query_split: as in AcquisitionTask.
@@ -69,7 +69,7 @@ class NoiseTask:
         self,
         n_queries: int | None = None,
         metrics: Sequence[str] = IMAGE_METRICS,
-        vae: str = "outputs/models/vae_pc_band",
+        vae: str = "pretrained",
         salt_pepper: Sequence[float] = (0.005, 0.01, 0.05, 0.1),
         blur: Sequence[int] = (11, 21, 41, 61),
         n_rotations: int = DEFAULT_ROTATIONS,

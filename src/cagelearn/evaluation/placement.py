@@ -131,7 +131,8 @@ class PlacementTask:
             ``n_tools`` tools (where there is a region to find).
         n_tools: tools of the base configuration (``n - 1`` stay fixed).
         grid: placements per side (``grid^2`` per heatmap).
-        threshold: ``p_cage`` at or above which a placement counts as caged.
+        threshold: ``p_cage`` at or above which a placement counts as caged (None: the
+            calibrated network's threshold, chosen on val).
         repeats: timed runs of the heatmap (median reported): the placement grid and the
             pipeline on its collision-free placements (``heatmap_s``), and the pipeline on all
             ``grid^2`` placements (``all_placements_s``).
@@ -139,7 +140,7 @@ class PlacementTask:
     """
 
     def __init__(
-        self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float = 0.5,
+        self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float | None = None,
         repeats: int = 3, split: str = "test",
     ) -> None:
         if not isinstance(n_objects, int) or n_objects < 1:
@@ -235,9 +236,7 @@ class PlacementTask:
                                    self.repeats)
         all_s = median_seconds(lambda: pipe.evaluate_batch(obj, grid.tools), self.repeats)
 
-        worst = CagePipeline(pipe.mask_model, pipe.clearance_model,
-                             threshold=WORST_CASE_THRESHOLD, device=pipe.device,
-                             chunk_size=pipe.chunk_size)
+        worst = pipe.with_threshold(WORST_CASE_THRESHOLD)
         valid = grid.valid.reshape(-1)
         idx = np.flatnonzero(valid)
         p_cage, q_net = worst.evaluate_batch(obj, [grid.tools[k] for k in idx])
@@ -247,7 +246,7 @@ class PlacementTask:
         shape = grid.valid.shape
         in_cage = np.array([lab.in_cage for lab in labels], dtype=bool)
         maps = PlacementMaps(
-            pred_cage=_scatter(idx, p_cage >= self.threshold, shape, False),
+            pred_cage=_scatter(idx, p_cage >= pipe.threshold, shape, False),
             pred_q=_scatter(idx, q_net, shape, np.nan),
             true_cage=_scatter(idx, in_cage, shape, False),
             true_q=_scatter(idx, np.array([lab.q_cl for lab in labels]), shape, np.nan),

@@ -102,8 +102,7 @@ def time_pipeline(
     if singles < 1 or len(tools) < 1:
         raise ValueError(f"need singles >= 1 and at least one tool set, got {singles}, "
                          f"{len(tools)}")
-    worst = CagePipeline(pipe.mask_model, pipe.clearance_model, threshold=WORST_CASE_THRESHOLD,
-                         device=pipe.device, chunk_size=pipe.chunk_size)
+    worst = pipe.with_threshold(WORST_CASE_THRESHOLD)
     for t in tools[:warmup]:  # numba compilation, torch kernels
         worst.evaluate(object_disks, t)
     single = []
@@ -117,7 +116,7 @@ def time_pipeline(
         clearance_s = median_seconds(lambda: worst.clearance_model(images), repeats)
     one_chunk = CagePipeline(pipe.mask_model, pipe.clearance_model,
                              threshold=WORST_CASE_THRESHOLD, device=pipe.device,
-                             chunk_size=len(tools))
+                             chunk_size=len(tools), calibration=pipe.calibration)
     return PipelineTimings(
         single_s=np.array(single),
         batch=len(tools),
@@ -156,7 +155,7 @@ class TimingTask:
         rrt_configs: configurations (of the mix, and of the C_cage set) timed with rrt.
         rrt_iterations: the RRT iteration cap timed (the paper's 4,000,000 extrapolated
             linearly from it on C_cage configurations, where each failing query runs to the cap).
-        threshold: the pipeline's threshold for the typical-case row.
+        threshold: the pipeline's threshold for the typical-case row (None: the calibrated one).
     """
 
     def __init__(
@@ -168,7 +167,7 @@ class TimingTask:
         cage_configs: int = 20,
         rrt_configs: int = 3,
         rrt_iterations: int = 10_000,
-        threshold: float = 0.5,
+        threshold: float | None = None,
     ) -> None:
         for name, value in [("batch", batch), ("singles", singles), ("repeats", repeats),
                             ("grid_configs", grid_configs), ("cage_configs", cage_configs),

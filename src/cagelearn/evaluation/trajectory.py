@@ -33,7 +33,7 @@ from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.scenes import NamedObject, named_objects
 from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD
 from cagelearn.geometry import WORKSPACE_HALF, Disks, signed_distance
-from cagelearn.pipeline import NOT_CAGED, CagePipeline
+from cagelearn.pipeline import NOT_CAGED
 from cagelearn.plotting.io import save_figure
 from cagelearn.plotting.scene import TOOL_COLOUR, draw_disks, draw_scene
 from cagelearn.tools import ToolKind, default_tool_kinds, tools_to_disks
@@ -142,12 +142,13 @@ class TrajectoryTask:
         gap_far, gap_near: largest and smallest tool-object clearance along a trajectory
             (workspace units).
         swirl: turn of the four tools about the object over the trajectory (radians).
-        threshold: ``p_cage`` at or above which a configuration counts as caged.
+        threshold: ``p_cage`` at or above which a configuration counts as caged (None: the
+            calibrated network's threshold, chosen on val).
     """
 
     def __init__(
         self, scenarios: dict[str, str] | None = None, steps: int = 80, gap_far: float = 6.0,
-        gap_near: float = 1.0, swirl: float = 0.8, threshold: float = 0.5,
+        gap_near: float = 1.0, swirl: float = 0.8, threshold: float | None = None,
     ) -> None:
         self.scenarios = dict(scenarios or {"parallel": "hourglass", "four_tools": "clench"})
         unknown = set(self.scenarios) - set(SCENARIOS)
@@ -169,8 +170,7 @@ class TrajectoryTask:
 
     def run(self, context: EvalContext) -> dict[str, Any]:
         pipe = context.pipeline(self.threshold)
-        worst = CagePipeline(pipe.mask_model, pipe.clearance_model,
-                             threshold=WORST_CASE_THRESHOLD, device=pipe.device)
+        worst = pipe.with_threshold(WORST_CASE_THRESHOLD)
         objects = named_objects(list(self.scenarios.values()), context.seed)
         results, panels = {}, []
         items = list(zip(self.scenarios, objects, strict=True))
@@ -182,7 +182,7 @@ class TrajectoryTask:
             labels = label_batch(obj.disks, tools)
             true_cage = np.array([lab.in_cage for lab in labels])
             q_true = np.array([lab.q_cl for lab in labels])
-            pred_cage = p_cage >= self.threshold
+            pred_cage = p_cage >= pipe.threshold
             diff = (q_net - q_true)[true_cage]
             results[name] = {
                 "object": obj.name,
@@ -200,7 +200,7 @@ class TrajectoryTask:
             log.info("%s: %s", name, results[name])
             panels.append((name, obj, traj, p_cage, q_pipe, true_cage,
                            np.where(true_cage, q_true, NOT_CAGED)))
-        save_figure(trajectory_figure(panels, self.threshold), context.out_dir / FIGURE_FILE)
+        save_figure(trajectory_figure(panels, pipe.threshold), context.out_dir / FIGURE_FILE)
         return {"trajectories": results, "figure": FIGURE_FILE}
 
 

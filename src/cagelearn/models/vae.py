@@ -10,7 +10,8 @@
   reconstruction + ``beta`` * KL(q(z|x) || N(0, I)), both summed over pixels / latent dims and
   averaged over the batch (nats per image).
 * :class:`VAELitModule`: training, TensorBoard reconstructions and latent statistics.
-* :func:`load_encoder`: images ``(B, 256, 256)`` in [0, 1] -> latent means ``(B, 128)``.
+* :func:`cagelearn.checkpoints.load_encoder`: images ``(B, 256, 256)`` in [0, 1] -> latent
+  means ``(B, 128)``.
 
 Images are object images of :func:`cagelearn.render.render_object` (docs/conventions.md):
 ``(B, 1, S, S)`` float32 coverage, object = 1. Training inverts half of each batch (1 - image,
@@ -20,8 +21,6 @@ see :mod:`cagelearn.data.object_images`), so the model sees both polarities.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from os import PathLike
 
 import lightning as L
 import numpy as np
@@ -317,37 +316,3 @@ class VAELitModule(L.LightningModule):
             writer.add_histogram(f"{stage}/latent_var", logvar.exp(), step)
             writer.add_histogram(f"{stage}/kl_per_dim", kl, step)
             writer.add_figure(f"{stage}/kl_per_dim_sorted", kl_per_dim_figure(kl.numpy()), step)
-
-
-def load_encoder(
-    path: str | PathLike[str], device: str | torch.device = "cpu", batch_size: int = 64
-) -> Callable[[np.ndarray], np.ndarray]:
-    """The encoder of the VAE checkpoint at ``path`` as a function: float images
-    ``(B, S, S)`` in [0, 1] (object = 1, ``S`` the model's image size, 256 by default) ->
-    latent means ``(B, latent_dim)`` float32 (128 by default), computed in eval mode under
-    ``torch.inference_mode()`` in chunks of ``batch_size`` on ``device``.
-
-    The checkpoint is read with ``weights_only=True`` (:func:`cagelearn.checkpoints.load_model`);
-    a missing file raises ``FileNotFoundError``, a file that is not a VAE checkpoint ``ValueError``.
-    The function raises ``ValueError`` for images of another shape or outside [0, 1].
-    """
-    from cagelearn.checkpoints import load_model  # imports this module: load late
-
-    batch_size = check_int("batch_size", batch_size, 1)
-    net: VAE = load_model(path, task="vae", device=device).net
-    size = net.image_size
-
-    def encode(images: np.ndarray) -> np.ndarray:
-        arr = np.asarray(images, dtype=np.float32)
-        if arr.ndim != 3 or arr.shape[1:] != (size, size):
-            raise ValueError(f"images must have shape (B, {size}, {size}), got {arr.shape}")
-        if arr.size and not (np.all(np.isfinite(arr)) and arr.min() >= 0 and arr.max() <= 1):
-            raise ValueError("images must hold finite values in [0, 1]")
-        out = np.empty((arr.shape[0], net.latent_dim), dtype=np.float32)
-        with torch.inference_mode():
-            for start in range(0, arr.shape[0], batch_size):
-                chunk = torch.from_numpy(arr[start : start + batch_size, None]).to(device)
-                out[start : start + batch_size] = net.encode(chunk)[0].float().cpu().numpy()
-        return out
-
-    return encode

@@ -19,13 +19,19 @@ from cagelearn.disks import approximate_by_disks
 from cagelearn.plotting.io import save_figure
 from cagelearn.plotting.scene import draw_scene
 from cagelearn.sampling import sample_configurations
-from cagelearn.shapes import generate_library
+from cagelearn.shapes import ShapeMix, generate_library
 from cagelearn.tools import default_tool_kinds
 
+DATASET_MESH_FRACTION = 0.5
+"""The datasets' ``mesh_fraction`` (``conf/data_gen/config.yaml``)."""
 
-def make_gallery(out: Path, n_objects: int = 64, seed: int = 0, per_row: int = 4) -> Path:
-    """Write the gallery PNG to ``out`` and return its path."""
-    shapes = generate_library(n_objects, seed)
+
+def make_gallery(
+    out: Path, n_objects: int = 64, seed: int = 0, per_row: int = 4, mix: ShapeMix | None = None
+) -> Path:
+    """Write the gallery PNG of the first ``n_objects`` of the library (``seed``, ``mix``;
+    default: the datasets' mix, half mesh silhouettes) to ``out`` and return its path."""
+    shapes = generate_library(n_objects, seed, mix or ShapeMix(DATASET_MESH_FRACTION))
     kinds = default_tool_kinds()
     rows = int(np.ceil(n_objects / per_row))
     fig, axes = plt.subplots(rows, 3 * per_row, figsize=(3 * per_row * 1.5, rows * 1.6))
@@ -53,8 +59,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("outputs/gallery/gallery.png"))
     parser.add_argument("--n-objects", type=int, default=64)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--mesh-fraction", type=float, default=DATASET_MESH_FRACTION)
     args = parser.parse_args()
-    print(make_gallery(args.out, args.n_objects, args.seed))
+    print(make_gallery(args.out, args.n_objects, args.seed, mix=ShapeMix(args.mesh_fraction)))
 
 
 if __name__ == "__main__":

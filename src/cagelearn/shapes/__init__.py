@@ -1,4 +1,5 @@
-"""Planar objects for caging: procedural families, font glyphs, named shapes and imports.
+"""Planar objects for caging: procedural families, font glyphs, mesh silhouettes,
+named shapes and imports.
 
 Every object is a :class:`ShapeRecord` holding one normalised shapely ``Polygon`` (holes
 allowed) in workspace units: centroid at the origin, circumradius in ``SIZE_RANGE``.
@@ -7,6 +8,8 @@ allowed) in workspace units: centroid at the origin, circumradius in ``SIZE_RANG
 from cagelearn.shapes.io import shape_from_image, shape_from_polygon
 from cagelearn.shapes.library import (
     FAMILY_ORDER,
+    MESH_FAMILY,
+    ShapeMix,
     generate_library,
     iter_library,
     library_shape,
@@ -24,8 +27,10 @@ from cagelearn.shapes.record import (
 __all__ = [
     "DEFAULT_CIRCUMRADIUS",
     "FAMILY_ORDER",
+    "MESH_FAMILY",
     "NAMED_SHAPES",
     "SIZE_RANGE",
+    "ShapeMix",
     "ShapeRecord",
     "as_single_polygon",
     "circumradius",

@@ -1,0 +1,1 @@
+"""Experiment programmes over train.py: the shipped networks (pretrained), see README.md."""

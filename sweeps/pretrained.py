@@ -1,0 +1,293 @@
+"""``python -m sweeps.pretrained --task mask|clearance|vae``: (re)train a shipped network and
+rewrite its weights, model card and manifest entry in ``src/cagelearn/pretrained/``.
+
+Trains with ``train.py`` on the cpu-preset PC-band dataset (``python -m data_gen dataset=pc_band
+preset=cpu``, with its mesh mix) into ``outputs/pretrained/<task>`` (a rerun of a finished run
+skips training; an unfinished one resumes from its ``last.ckpt``), scores the best checkpoint on
+the unseen test objects per shape source, exports it weights-only (float16 when that changes no
+reported metric by more than 1e-4) and writes the card (``<task>.md``) and the manifest entry
+(sha256, size, metrics, and the check the test suite repeats on the shipped data).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from cagelearn.checkpoints import (
+    PRETRAINED_DIR,
+    PRETRAINED_MANIFEST,
+    export_weights,
+    load_model,
+    resolve_checkpoint,
+    sha256_of,
+)
+from cagelearn.data.datamodule import CageDataModule
+from cagelearn.data.object_images import render_objects
+from cagelearn.data.store import DatasetStore
+from cagelearn.models.scores import cage_scores, vae_reconstruction
+from cagelearn.render import OBJECT_IMAGE_SIZE
+
+DATASET = "outputs/datasets/pc_band-cpu"
+SHIPPED = "data/pc_band"
+"""The fixed subset the test suite re-scores: the shipped data's test split (its objects are
+test objects of the cpu preset too: the split is prefix-stable)."""
+
+STEPS = 12_000
+"""Training steps of the mask and clearance networks (24x the 500-step smoke budget)."""
+
+VAE_EPOCHS = 40
+HALF_TOLERANCE = 1e-4
+
+TITLES = {"mask": "CageMaskNN (multires)", "clearance": "CageClearanceNN (multires)",
+          "vae": "shape VAE"}
+KEY_METRIC = {"mask": "auroc", "clearance": "mse", "vae": "recon"}
+
+
+def train_overrides(task: str, dataset: str, run_dir: Path, steps: int) -> list[str]:
+    """The ``train.py`` overrides of the shipped network of ``task``."""
+    common = [f"data.root={dataset}", "seed=0", "num_threads=2",
+              "callbacks.rich_progress_bar=null", f"hydra.run.dir={run_dir}"]
+    if task == "vae":
+        return ["model=vae", f"trainer.max_epochs={VAE_EPOCHS}",
+                "callbacks.early_stopping.patience=8", *common]
+    return [f"task={task}", "model=multires", "trainer.max_epochs=-1",
+            f"++trainer.max_steps={steps}", "++trainer.val_check_interval=500",
+            "trainer.check_val_every_n_epoch=null", "trainer.limit_train_batches=null",
+            "callbacks.early_stopping.patience=10", *common]
+
+
+def run_training(overrides: list[str], run_dir: Path) -> float:
+    """Run ``train.py`` unless ``run_dir`` holds a finished run (resume an unfinished one);
+    return the wall time in seconds of all attempts (stored in ``run_dir/wall_time.json``)."""
+    timing = run_dir / "wall_time.json"
+    spent = json.loads(timing.read_text())["seconds"] if timing.is_file() else 0.0
+    if (run_dir / "metrics.json").is_file():
+        return spent
+    last = run_dir / "checkpoints" / "last.ckpt"
+    resume = [f"ckpt_path={last}"] if last.is_file() else []
+    start = time.perf_counter()
+    try:
+        subprocess.run([sys.executable, "train.py", *overrides, *resume], check=True)
+    finally:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        spent += time.perf_counter() - start
+        timing.write_text(json.dumps({"seconds": spent}) + "\n")
+    return spent
+
+
+def source_groups(root: str) -> dict[int, str]:
+    """Object index -> ``"mesh"`` or ``"procedural"`` (procedural families and glyphs)."""
+    return {r.index: "mesh" if r.family == "mesh" else "procedural"
+            for r in DatasetStore.open(root).objects}
+
+
+def score(task: str, model: Any, root: str) -> dict[str, dict[str, float]]:
+    """Test-split scores of ``model`` on the dataset at ``root``, overall and per source."""
+    if task == "vae":
+        store = DatasetStore.open(root)
+        out = {}
+        for group in ("all", "mesh", "procedural"):
+            disks = [r.disks for r in store.objects if r.split == "test"
+                     and (group == "all" or (r.family == "mesh") == (group == "mesh"))]
+            if disks:
+                images = render_objects(disks, OBJECT_IMAGE_SIZE, "rendering test")
+                out[group] = {**vae_reconstruction(model.net, images), "n": len(disks)}
+        return out
+    datamodule = CageDataModule(root=root, task=task, seed=0)
+    return cage_scores(model, datamodule.test_dataloader(), source_groups(root))
+
+
+def val_curve(run_dir: Path, monitor: str) -> list[tuple[int, float]]:
+    """``(step, value)`` of the monitored val metric from the run's TensorBoard events."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run_dir / "tensorboard"))
+    events.Reload()
+    if monitor not in events.Tags()["scalars"]:
+        return []
+    return [(int(e.step), float(e.value)) for e in events.Scalars(monitor)]
+
+
+def at_doublings(curve: list[tuple[int, float]], better: str) -> list[tuple[int, float]]:
+    """Best value so far at each doubling of the step count (from the first val step)."""
+    if not curve:
+        return []
+    pick = max if better == "max" else min
+    out, step = [], curve[0][0]
+    last = curve[-1][0]
+    while True:
+        seen = [v for s, v in curve if s <= step]
+        out.append((step, pick(seen)))
+        if step >= last:
+            return out
+        step = min(2 * step, last)
+
+
+def export(task: str, best: Path, shipped_scores: dict[str, float]) -> tuple[Path, str]:
+    """Write ``<task>.pt`` (float16 if it changes the shipped-subset scores by <= 1e-4)."""
+    target = PRETRAINED_DIR / f"{task}.pt"
+    export_weights(best, target, half=True)
+    half_model = load_model(target, task)
+    half_scores = score(task, half_model, SHIPPED)["all"]
+    key = KEY_METRIC[task]
+    if abs(half_scores[key] - shipped_scores[key]) <= HALF_TOLERANCE * max(1.0, abs(
+            shipped_scores[key])):
+        return target, "float16"
+    export_weights(best, target, half=False)
+    return target, "float32"
+
+
+def write_card(task: str, entry: dict[str, Any]) -> Path:
+    """The model card ``<task>.md`` of a manifest entry."""
+    lines = [f"# Pretrained {TITLES[task]}: `{task}`", "",
+             f"Weights `{entry['file']}` ({entry['bytes'] / 1e6:.2f} MB, {entry['dtype']}), "
+             f"sha256 `{entry['sha256']}`.", "",
+             "## Data", "",
+             f"`{entry['dataset']['root']}`: {entry['dataset']['description']}.", "",
+             "## Training", "",
+             f"- command: `{entry['command']}`",
+             f"- equivalent to: `python train.py {' '.join(entry['overrides'])}`",
+             f"- steps: {entry['global_step']}; best {entry['monitor']} "
+             f"{entry['best_value']:.4f}",
+             f"- wall time: {entry['wall_time_s'] / 60:.1f} min on {entry['machine']}", ""]
+    if entry["val_at_doublings"]:
+        lines += ["Best val value at each doubling of the steps (training stops being worth "
+                  "it when a doubling gains less than the noise):", "",
+                  "| step | " + entry["monitor"] + " |", "|---|---|"]
+        lines += [f"| {s} | {v:.4f} |" for s, v in entry["val_at_doublings"]]
+        lines.append("")
+    lines += ["## Test metrics on unseen objects", "",
+              "The dataset's test split (objects never trained or validated on)"
+              + (", balanced set (50 % C_cage)" if task == "mask" else "") + ":", ""]
+    keys = [k for k in next(iter(entry["test"].values())) if k != "n"] + ["n"]
+    lines += ["| objects | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
+    for group, values in entry["test"].items():
+        lines.append(f"| {group} | " + " | ".join(_fmt(values.get(k)) for k in keys) + " |")
+    if entry.get("calibration"):
+        cal = entry["calibration"]
+        nat = entry["natural"]
+        lines += ["", "## Calibration (natural prevalence)", "",
+                  f"Platt scaling fitted on the val split at its natural C_cage rate: "
+                  f"`p_cal = sigmoid({cal['scale']:.4f} * logit(p) {cal['bias']:+.4f})`, "
+                  f"prevalence {cal['prevalence']:.4f}, threshold {cal['threshold']:.4f} "
+                  "(best IoU of the predicted and true C_cage sets on val).", "",
+                  "| test split | ECE | Brier |", "|---|---|---|"]
+        for name, ece, brier in (
+            ("natural, raw", "test/natural_ece_raw", "test/natural_brier_raw"),
+            ("natural, prior-corrected", "test/natural_ece_prior", "test/natural_brier_prior"),
+            ("natural, calibrated", "test/natural_ece_calibrated",
+             "test/natural_brier_calibrated"),
+            ("balanced, raw", "test/balanced_ece_raw", "test/balanced_brier_raw"),
+            ("balanced, calibrated + prior shift to 50 %", "test/balanced_ece_shifted",
+             "test/balanced_brier_shifted"),
+        ):
+            lines.append(f"| {name} | {nat[ece]:.4f} | {nat[brier]:.4f} |")
+        lines += ["", f"Natural prevalence {nat['test/natural_prevalence']:.4f}: AP "
+                  f"{nat['test/natural_ap']:.4f}, AUROC {nat['test/natural_auroc']:.4f}."]
+    check = entry["check"]
+    lines += ["", "## Reproduction check", "",
+              f"On `{check['root']}` (test split), {check['metric']} = {check['value']:.6f}; "
+              "`tests/test_pretrained.py` recomputes it from the shipped weights.", ""]
+    path = PRETRAINED_DIR / f"{task}.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4f}"
+    return str(value)
+
+
+def describe(root: str) -> str:
+    store = DatasetStore.open(root)
+    params = store.manifest.params
+    counts = {s: sum(r.split == s for r in store.objects) for s in ("train", "val", "test")}
+    meshes = sum(r.family == "mesh" for r in store.objects)
+    return (f"{params['n_objects']} objects ({meshes} mesh silhouettes, "
+            f"mesh_fraction {params.get('mesh_fraction', 0)}; train/val/test "
+            f"{counts['train']}/{counts['val']}/{counts['test']}) x "
+            f"{params['configs_per_object']} PC-band configurations, seed {params['seed']}, "
+            f"objects sha256 {store.manifest.objects_sha256[:12]}")
+
+
+def build(task: str, dataset: str, steps: int, runs: Path) -> dict[str, Any]:
+    """Train (or reuse) in ``runs/<task>``, score, export and document the shipped network of
+    ``task``."""
+    run_dir = runs / task
+    overrides = train_overrides(task, dataset, run_dir, steps)
+    wall = run_training(overrides, run_dir)
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    best = resolve_checkpoint(run_dir)
+    model = load_model(best, task)
+    shipped = score(task, model, SHIPPED)["all"]
+    target, dtype = export(task, best, shipped)
+    monitor = metrics["monitor"]
+    better = "min" if task != "mask" else "max"
+    entry: dict[str, Any] = {
+        "task": task,
+        "file": target.name,
+        "sha256": sha256_of(target),
+        "bytes": target.stat().st_size,
+        "dtype": dtype,
+        "card": f"{task}.md",
+        "command": f"python -m sweeps.pretrained --task {task}",
+        "overrides": [o for o in overrides if not o.startswith("hydra.run.dir")],
+        "dataset": {"root": dataset, "description": describe(dataset)},
+        "global_step": metrics["global_step"],
+        "monitor": monitor,
+        "best_value": metrics[f"best/{monitor}"],
+        "wall_time_s": wall,
+        "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads, "
+                   f"torch {torch.__version__}",
+        "val_at_doublings": at_doublings(val_curve(run_dir, monitor), better),
+        "test": score(task, model, dataset),
+        "check": {"root": SHIPPED, "split": "test", "metric": KEY_METRIC[task],
+                  "value": score(task, load_model(target, task), SHIPPED)["all"][
+                      KEY_METRIC[task]]},
+    }
+    if task == "mask":
+        calibration = json.loads((run_dir / "calibration.json").read_text())
+        entry["calibration"] = calibration
+        entry["natural"] = {k: v for k, v in metrics.items()
+                            if k.startswith(("test/natural", "test/balanced"))}
+    write_card(task, entry)
+    manifest = (json.loads(PRETRAINED_MANIFEST.read_text()) if PRETRAINED_MANIFEST.is_file()
+                else {"format": 1, "files": {}})
+    manifest["files"][task] = entry
+    PRETRAINED_MANIFEST.write_text(json.dumps(manifest, indent=1, sort_keys=True,
+                                              default=_plain) + "\n")
+    return entry
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value)}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", choices=["mask", "clearance", "vae"], required=True)
+    parser.add_argument("--dataset", default=DATASET)
+    parser.add_argument("--steps", type=int, default=STEPS)
+    parser.add_argument("--runs", type=Path, default=Path("outputs/pretrained"),
+                        help="where the training runs go (one folder per task)")
+    args = parser.parse_args()
+    entry = build(args.task, args.dataset, args.steps, args.runs)
+    print(json.dumps({k: entry[k] for k in ("file", "sha256", "bytes", "dtype", "test")},
+                     indent=1, default=_plain))
+
+
+if __name__ == "__main__":
+    main()

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from torchmetrics.functional.classification import binary_auroc, binary_average_precision
 
 from cagelearn.checkpoints import (
     PRETRAINED_DIR,
@@ -31,11 +32,9 @@ from cagelearn.checkpoints import (
     resolve_checkpoint,
     sha256_of,
 )
-from cagelearn.data.datamodule import CageDataModule
-from cagelearn.data.object_images import render_objects
 from cagelearn.data.store import DatasetStore
-from cagelearn.models.scores import cage_scores, vae_reconstruction
-from cagelearn.render import OBJECT_IMAGE_SIZE
+from cagelearn.disks import approximate_by_disks
+from cagelearn.models.scores import split_scores
 
 DATASET = "outputs/datasets/pc_band-cpu"
 SHIPPED = "data/pc_band"
@@ -85,26 +84,52 @@ def run_training(overrides: list[str], run_dir: Path) -> float:
     return spent
 
 
-def source_groups(root: str) -> dict[int, str]:
-    """Object index -> ``"mesh"`` or ``"procedural"`` (procedural families and glyphs)."""
-    return {r.index: "mesh" if r.family == "mesh" else "procedural"
-            for r in DatasetStore.open(root).objects}
+HELD_OUT_CONFIGS = 2000
+"""PC-band configurations labelled per held-out real mesh for the cards."""
 
 
-def score(task: str, model: Any, root: str) -> dict[str, dict[str, float]]:
-    """Test-split scores of ``model`` on the dataset at ``root``, overall and per source."""
-    if task == "vae":
-        store = DatasetStore.open(root)
-        out = {}
-        for group in ("all", "mesh", "procedural"):
-            disks = [r.disks for r in store.objects if r.split == "test"
-                     and (group == "all" or (r.family == "mesh") == (group == "mesh"))]
-            if disks:
-                images = render_objects(disks, OBJECT_IMAGE_SIZE, "rendering test")
-                out[group] = {**vae_reconstruction(model.net, images), "n": len(disks)}
-        return out
-    datamodule = CageDataModule(root=root, task=task, seed=0)
-    return cage_scores(model, datamodule.test_dataloader(), source_groups(root))
+def held_out_scores(task: str, model: Any) -> dict[str, float]:
+    """Scores of a mask / clearance network on the held-out real meshes (duck, teddy, bunny,
+    mug, lego, torus; no training mix draws them): ``HELD_OUT_CONFIGS`` seeded PC-band
+    configurations each, labelled by the grid labeller at the datasets' resolution; mask:
+    AUROC / AP at the natural prevalence and on a balanced subset; clearance: MSE (labels
+    scaled by q_scale) on the C_cage ones."""
+    from cagelearn.caging import label_batch
+    from cagelearn.pipeline import CagePipeline
+    from cagelearn.sampling import sample_configurations
+    from cagelearn.shapes.meshes import HELD_OUT_MESHES, held_out_mesh_shape
+    from cagelearn.tools import default_tool_kinds
+
+    kinds = default_tool_kinds()
+    outputs, cage, q_cl = [], [], []
+    for k, name in enumerate(sorted(HELD_OUT_MESHES)):
+        approx = approximate_by_disks(held_out_mesh_shape(name).polygon)
+        configs = sample_configurations(approx.disks, HELD_OUT_CONFIGS, mode="band",
+                                        kinds=kinds, rng=np.random.default_rng([7, k]),
+                                        a_e=approx.a_e)
+        tools = [configs.tool_disks(i, kinds) for i in range(len(configs.kind_ids))]
+        labels = label_batch(approx.disks, tools, cells_per_radius=32)
+        images = CagePipeline(model, model).render(approx.disks, tools)
+        with torch.inference_mode():
+            outputs.append(model.predictor()(torch.from_numpy(images)).double().numpy())
+        cage += [lab.in_cage for lab in labels]
+        q_cl += [lab.q_cl for lab in labels]
+    out, y, q = np.concatenate(outputs), np.array(cage), np.array(q_cl)
+    if task == "clearance":
+        scale = float(model.hparams.q_scale)
+        return {"mse": float(np.mean((scale * (out[y] - q[y])) ** 2)), "n": int(y.sum())}
+    rng = np.random.default_rng(0)
+    balanced = np.concatenate([np.flatnonzero(y), rng.choice(np.flatnonzero(~y), int(y.sum()),
+                                                             replace=False)])
+    probs, labels = torch.from_numpy(out).float(), torch.from_numpy(y.astype(np.int64))
+    return {
+        "natural_auroc": float(binary_auroc(probs, labels)),
+        "natural_ap": float(binary_average_precision(probs, labels)),
+        "balanced_auroc": float(binary_auroc(probs[balanced], labels[balanced])),
+        "balanced_ap": float(binary_average_precision(probs[balanced], labels[balanced])),
+        "prevalence": float(y.mean()),
+        "n": int(y.size),
+    }
 
 
 def val_curve(run_dir: Path, monitor: str) -> list[tuple[int, float]]:
@@ -138,7 +163,7 @@ def export(task: str, best: Path, shipped_scores: dict[str, float]) -> tuple[Pat
     target = PRETRAINED_DIR / f"{task}.pt"
     export_weights(best, target, half=True)
     half_model = load_model(target, task)
-    half_scores = score(task, half_model, SHIPPED)["all"]
+    half_scores = split_scores(task, half_model, SHIPPED)["all"]
     key = KEY_METRIC[task]
     if abs(half_scores[key] - shipped_scores[key]) <= HALF_TOLERANCE * max(1.0, abs(
             shipped_scores[key])):
@@ -173,6 +198,14 @@ def write_card(task: str, entry: dict[str, Any]) -> Path:
     lines += ["| objects | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
     for group, values in entry["test"].items():
         lines.append(f"| {group} | " + " | ".join(_fmt(values.get(k)) for k in keys) + " |")
+    if entry.get("held_out_meshes"):
+        held = entry["held_out_meshes"]
+        keys = list(held)
+        lines += ["", f"Held-out real meshes (duck, teddy, bunny, mug, lego, torus: no training "
+                  f"mix draws them), {HELD_OUT_CONFIGS} labelled PC-band configurations each"
+                  + (" (C_cage ones)" if task == "clearance" else "") + ":", "",
+                  "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys),
+                  "| " + " | ".join(_fmt(held[k]) for k in keys) + " |"]
     if entry.get("calibration"):
         cal = entry["calibration"]
         nat = entry["natural"]
@@ -230,7 +263,7 @@ def build(task: str, dataset: str, steps: int, runs: Path) -> dict[str, Any]:
     metrics = json.loads((run_dir / "metrics.json").read_text())
     best = resolve_checkpoint(run_dir)
     model = load_model(best, task)
-    shipped = score(task, model, SHIPPED)["all"]
+    shipped = split_scores(task, model, SHIPPED)["all"]
     target, dtype = export(task, best, shipped)
     monitor = metrics["monitor"]
     better = "min" if task != "mask" else "max"
@@ -251,11 +284,13 @@ def build(task: str, dataset: str, steps: int, runs: Path) -> dict[str, Any]:
         "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads, "
                    f"torch {torch.__version__}",
         "val_at_doublings": at_doublings(val_curve(run_dir, monitor), better),
-        "test": score(task, model, dataset),
+        "test": split_scores(task, model, dataset),
         "check": {"root": SHIPPED, "split": "test", "metric": KEY_METRIC[task],
-                  "value": score(task, load_model(target, task), SHIPPED)["all"][
+                  "value": split_scores(task, load_model(target, task), SHIPPED)["all"][
                       KEY_METRIC[task]]},
     }
+    if task != "vae":
+        entry["held_out_meshes"] = held_out_scores(task, model)
     if task == "mask":
         calibration = json.loads((run_dir / "calibration.json").read_text())
         entry["calibration"] = calibration

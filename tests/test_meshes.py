@@ -1,4 +1,4 @@
-"""Mesh silhouettes from pybullet_data's meshes: slicing, the library mix, the prefix-stable split."""
+"""Mesh silhouettes of pybullet_data meshes: slicing, the library mix, the prefix-stable split."""
 
 from __future__ import annotations
 

@@ -7,6 +7,7 @@ and for checking that the shipped weights reproduce them.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -14,8 +15,12 @@ from numpy.typing import NDArray
 from torch.utils.data import DataLoader
 from torchmetrics.functional.classification import binary_auroc, binary_average_precision
 
+from cagelearn.data.datamodule import CageDataModule
+from cagelearn.data.object_images import render_objects
+from cagelearn.data.store import DatasetStore
 from cagelearn.models.lit import CageLitModule
-from cagelearn.models.vae import VAE, vae_loss
+from cagelearn.models.vae import VAE, VAELitModule, vae_loss
+from cagelearn.render import OBJECT_IMAGE_SIZE
 
 
 def predict(
@@ -83,3 +88,31 @@ def vae_reconstruction(net: VAE, images: torch.Tensor, batch_size: int = 32) -> 
             for key, value in vae_loss(logits, x, mu, logvar, beta=1.0).items():
                 sums[key] += float(value) * x.shape[0]
     return {key: value / images.shape[0] for key, value in sums.items()}
+
+
+def source_groups(root: str | Path) -> dict[int, str]:
+    """Object index -> ``"mesh"`` or ``"procedural"`` (procedural families and glyphs) of the
+    dataset at ``root``."""
+    return {r.index: "mesh" if r.family == "mesh" else "procedural"
+            for r in DatasetStore.open(root).objects}
+
+
+def split_scores(
+    task: str, model: CageLitModule | VAELitModule, root: str | Path
+) -> dict[str, dict[str, float]]:
+    """Scores of ``model`` (``task`` mask, clearance or vae) on the test split of the dataset
+    at ``root``, under ``"all"``, ``"mesh"`` and ``"procedural"``: :func:`cage_scores` on the
+    balanced (mask) or C_cage-only (clearance) test set with the training data's seed 0, or
+    :func:`vae_reconstruction` of the test objects' images."""
+    if task == "vae":
+        objects = [r for r in DatasetStore.open(root).objects if r.split == "test"]
+        out = {}
+        for group in ("all", "mesh", "procedural"):
+            disks = [r.disks for r in objects
+                     if group == "all" or (r.family == "mesh") == (group == "mesh")]
+            if disks:
+                images = render_objects(disks, OBJECT_IMAGE_SIZE, "rendering test")
+                out[group] = {**vae_reconstruction(model.net, images), "n": len(disks)}
+        return out
+    datamodule = CageDataModule(root=str(root), task=task, seed=0)
+    return cage_scores(model, datamodule.test_dataloader(), source_groups(root))

@@ -1,0 +1,140 @@
+"""The shipped networks: checksums, the model cards' check metric, bad files, eval.py defaults."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from eval_run import run_eval
+
+import cagelearn.checkpoints as checkpoints
+from cagelearn.checkpoints import (
+    PRETRAINED_DIR,
+    load_calibration,
+    load_encoder,
+    load_model,
+    pretrained_file,
+    pretrained_manifest,
+    sha256_of,
+)
+from cagelearn.models.scores import split_scores
+from cagelearn.pipeline import CagePipeline
+
+ROOT = Path(__file__).resolve().parents[1]
+TASKS = ("mask", "clearance", "vae")
+WEIGHTS_BUDGET = 10_000_000  # bytes, all shipped weights together
+
+
+def test_manifest_lists_every_network_within_the_size_budget() -> None:
+    files = pretrained_manifest()["files"]
+    assert set(files) == set(TASKS)
+    assert sum(entry["bytes"] for entry in files.values()) <= WEIGHTS_BUDGET
+    for task, entry in files.items():
+        path = PRETRAINED_DIR / entry["file"]
+        assert path.stat().st_size == entry["bytes"]
+        assert sha256_of(path) == entry["sha256"]
+        assert (PRETRAINED_DIR / entry["card"]).is_file()
+        assert entry["dataset"]["root"].endswith("pc_band-cpu")
+        if task != "vae":
+            assert entry["global_step"] >= 5000  # >= 10x the 500-step smoke budget
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_shipped_weights_reproduce_the_cards_check_metric(task: str) -> None:
+    check = pretrained_manifest()["files"][task]["check"]
+    model = load_model("pretrained", task)
+    found = split_scores(task, model, ROOT / check["root"])["all"][check["metric"]]
+    assert found == pytest.approx(check["value"], rel=1e-4, abs=1e-4)
+
+
+def test_pretrained_pipeline_is_calibrated_to_the_natural_prevalence() -> None:
+    pipe = CagePipeline.from_pretrained()
+    calibration = load_calibration("pretrained")
+    assert pipe.calibration == calibration and calibration is not None
+    assert pipe.threshold == calibration.threshold
+    assert 0 < calibration.prevalence < 0.05  # the sampler's natural C_cage rate
+    ring = np.array([[8.0 * np.cos(a), 8.0 * np.sin(a), 2.0]
+                     for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)])
+    centre = np.array([[0.0, 0.0, 6.0]])
+    far = ring[:4] + np.array([20.0, 0.0, 0.0])
+    p_cage, _ = pipe.evaluate_batch(centre, [ring, far])
+    assert p_cage[0] > p_cage[1]  # a closed ring of tools around the object against 4 far away
+
+
+def test_shipped_vae_encodes_object_images() -> None:
+    encode = load_encoder()
+    codes = encode(np.zeros((2, 256, 256), np.float32))
+    assert codes.shape == (2, 128) and np.all(np.isfinite(codes))
+
+
+@pytest.fixture
+def pretrained_copy(tmp_path, monkeypatch) -> Path:
+    """The shipped weights copied to ``tmp_path``, which the loader then reads."""
+    folder = tmp_path / "pretrained"
+    shutil.copytree(PRETRAINED_DIR, folder)
+    monkeypatch.setattr(checkpoints, "PRETRAINED_DIR", folder)
+    monkeypatch.setattr(checkpoints, "PRETRAINED_MANIFEST", folder / "manifest.json")
+    return folder
+
+
+def test_tampered_truncated_or_missing_weights_name_the_file(pretrained_copy: Path) -> None:
+    path = pretrained_copy / "mask.pt"
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match=r"mask\.pt does not match its sha256") as error:
+        pretrained_file("mask")
+    message = str(error.value)
+    assert "git checkout" in message and "sweeps.pretrained --task mask" in message
+    path.write_bytes(bytes(data[: len(data) // 3]))
+    with pytest.raises(ValueError, match="truncated or changed"):
+        load_model("pretrained", "mask")
+    path.unlink()
+    with pytest.raises(FileNotFoundError, match=r"mask\.pt is missing"):
+        CagePipeline.from_pretrained()
+
+
+def test_a_wrong_kind_checkpoint_as_a_default_override_is_refused_by_name(tmp_path) -> None:
+    clearance = pretrained_file("clearance")
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "eval.py"), "task=placement", f"hydra.run.dir={tmp_path}",
+         f"models.mask={clearance}", "task.n_objects=1", "task.grid=8"],
+        capture_output=True, text=True, cwd=ROOT, timeout=300,
+    )
+    assert run.returncode == 1
+    assert f"{clearance}' holds a 'clearance' model, expected 'mask'" in run.stderr
+    assert not (tmp_path / "results.json").exists()
+
+
+# every eval task with the defaults (the shipped networks and VAE), tiny sizes
+FRESH_CLONE_TASKS = {
+    "placement": ["task.grid=16", "task.n_objects=1", "task.repeats=1"],
+    "trajectory": ["task.steps=6"],
+    "escape": ["task.objects=[disk]", "task.n_configs=2", "task.trials=3", "task.t_max=1.0"],
+    "timing": ["task.batch=20", "task.singles=5", "task.repeats=1", "task.grid_configs=5",
+               "task.cage_configs=2", "task.rrt_configs=1", "task.rrt_iterations=300"],
+    "noise": ["task.n_queries=2", "task.n_rotations=12", "task.salt_pepper=[0.1]",
+              "task.blur=[21]"],
+    "acquisition": ["task.n_queries=2", "task.n_rotations=24",
+                    "task.budget={n_samples:300,n_verify:6,refine_rounds:1}"],
+}
+
+
+@pytest.mark.parametrize("task", sorted(FRESH_CLONE_TASKS))
+def test_every_eval_task_runs_on_the_shipped_networks(task: str, tmp_path) -> None:
+    results = run_eval(task, tmp_path, None, *FRESH_CLONE_TASKS[task])
+    assert results
+    config = (tmp_path / ".hydra" / "config.yaml").read_text()
+    assert "mask: pretrained" in config and "clearance: pretrained" in config
+
+
+def test_a_photo_query_runs_on_the_defaults(tmp_path) -> None:
+    run_eval("acquisition", tmp_path, None, f"query={ROOT / 'tests/data/drill_photo.jpg'}",
+             "task.n_rotations=24", "task.budget={n_samples:300,n_verify:6,refine_rounds:1}")
+    proposals = json.loads((tmp_path / "proposals.json").read_text())
+    assert proposals["proposals"]

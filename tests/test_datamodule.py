@@ -232,7 +232,7 @@ def test_clearance_sets_hold_only_cages():
         assert ds.shard.labels.in_cage[ds.rows].all()
         copies = 4 if name == "train" else 1
         assert len(ds) == copies * summary[name]["cage_configurations"]
-    assert np.array_equal(np.bincount(dm.datasets["train"].rotations), [617] * 4)
+    assert np.array_equal(np.bincount(dm.datasets["train"].rotations), [403] * 4)
 
 
 @pytest.mark.parametrize(

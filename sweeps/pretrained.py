@@ -41,8 +41,9 @@ SHIPPED = "data/pc_band"
 """The fixed subset the test suite re-scores: the shipped data's test split (its objects are
 test objects of the cpu preset too: the split is prefix-stable)."""
 
-STEPS = 12_000
-"""Training steps of the mask and clearance networks (24x the 500-step smoke budget)."""
+STEPS = {"mask": 24_000, "clearance": 24_000}
+"""Training steps of the mask and clearance networks (48x the 500-step smoke budget):
+both still gained more than their val noise from 6,000 to 12,000 steps."""
 
 VAE_EPOCHS = 40
 HALF_TOLERANCE = 1e-4
@@ -65,12 +66,15 @@ def train_overrides(task: str, dataset: str, run_dir: Path, steps: int) -> list[
             "callbacks.early_stopping.patience=10", *common]
 
 
-def run_training(overrides: list[str], run_dir: Path) -> float:
-    """Run ``train.py`` unless ``run_dir`` holds a finished run (resume an unfinished one);
-    return the wall time in seconds of all attempts (stored in ``run_dir/wall_time.json``)."""
+def run_training(overrides: list[str], run_dir: Path, steps: int | None) -> float:
+    """Run ``train.py`` unless ``run_dir`` holds a run finished at ``steps`` or more (None: any
+    finished run); resume an unfinished or shorter one from its ``last.ckpt``. Returns the wall
+    time in seconds of all attempts (stored in ``run_dir/wall_time.json``)."""
     timing = run_dir / "wall_time.json"
     spent = json.loads(timing.read_text())["seconds"] if timing.is_file() else 0.0
-    if (run_dir / "metrics.json").is_file():
+    metrics = run_dir / "metrics.json"
+    if metrics.is_file() and (steps is None
+                              or json.loads(metrics.read_text())["global_step"] >= steps):
         return spent
     last = run_dir / "checkpoints" / "last.ckpt"
     resume = [f"ckpt_path={last}"] if last.is_file() else []
@@ -254,12 +258,13 @@ def describe(root: str) -> str:
             f"objects sha256 {store.manifest.objects_sha256[:12]}")
 
 
-def build(task: str, dataset: str, steps: int, runs: Path) -> dict[str, Any]:
+def build(task: str, dataset: str, steps: int | None, runs: Path) -> dict[str, Any]:
     """Train (or reuse) in ``runs/<task>``, score, export and document the shipped network of
     ``task``."""
     run_dir = runs / task
-    overrides = train_overrides(task, dataset, run_dir, steps)
-    wall = run_training(overrides, run_dir)
+    steps = None if task == "vae" else steps or STEPS[task]
+    overrides = train_overrides(task, dataset, run_dir, steps or 0)
+    wall = run_training(overrides, run_dir, steps)
     metrics = json.loads((run_dir / "metrics.json").read_text())
     best = resolve_checkpoint(run_dir)
     model = load_model(best, task)
@@ -315,7 +320,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", choices=["mask", "clearance", "vae"], required=True)
     parser.add_argument("--dataset", default=DATASET)
-    parser.add_argument("--steps", type=int, default=STEPS)
+    parser.add_argument("--steps", type=int, default=None,
+                        help=f"training steps (default {STEPS}; the VAE runs by epochs)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/pretrained"),
                         help="where the training runs go (one folder per task)")
     args = parser.parse_args()

@@ -188,7 +188,7 @@ def test_missing_vae_is_a_clear_error(tmp_path):
     run = eval_py(tmp_path, "task.n_queries=1", "task.rerank=[]",
                   f"task.vae={tmp_path / 'nothing'}")
     assert run.returncode == 1
-    assert "no VAE checkpoint" in run.stdout + run.stderr
+    assert "no vae checkpoint at" in run.stdout + run.stderr
 
 
 def test_one_metric_without_reranking(tmp_path):

@@ -147,7 +147,7 @@ class AcquisitionTask:
         self,
         n_queries: int | None = None,
         metrics: Sequence[str] = METRICS,
-        vae: str = "outputs/models/vae_pc_band",
+        vae: str = "pretrained",
         rerank: Sequence[str] = ("retrieval", "clearance"),
         rerank_metric: str = "hamming",
         rerank_objects: int = 5,

@@ -7,10 +7,13 @@ membership and Q_cl; the grid labeller gives the ground truth. Placements whose 
 the object or a fixed tool, or leaves the workspace, are collisions (grey), judged
 geometrically and left out of every metric.
 
-Metrics per object: IoU of the predicted and true C_cage regions, Spearman rank correlation of
-the clearance network's Q_cl with the true Q_cl inside the true region, AUROC of ``p_cage`` for
-the true region, and the wall time of one heatmap (placement grid + pipeline on the
-collision-free placements; also the pipeline on all ``grid^2`` placements), medians of
+The predicted region is ``p_cage >= threshold``; by default the threshold is the one with the
+best mean IoU on the heatmaps of ``tune_objects`` val objects, made the same way (a grid beside a
+partial cage is far richer in C_cage than the sampler's configurations, to which ``p_cage`` is
+calibrated). Metrics per object: IoU of the predicted and true C_cage regions, Spearman rank
+correlation of the clearance network's Q_cl with the true Q_cl inside the true region, AUROC
+of ``p_cage`` for the true region, and the wall time of one heatmap (placement grid + pipeline
+on the collision-free placements; also the pipeline on all ``grid^2`` placements), medians of
 ``repeats``.
 """
 
@@ -116,11 +119,49 @@ def region_auroc(score: NDArray[np.float64], true: NDArray[np.bool_]) -> float |
     return float(mannwhitneyu(pos, neg).statistic / (pos.size * neg.size))
 
 
+def best_mean_iou_threshold(scores: list[NDArray[np.float64]],
+                            truths: list[NDArray[np.bool_]]) -> float:
+    """The threshold on ``scores`` (one array per heatmap) with the best mean IoU of the
+    predicted (``score >= t``) and true regions over the heatmaps; candidates are the scores
+    themselves (ties: the highest)."""
+    candidates = np.unique(np.concatenate(scores))[::-1]
+    if candidates.size > 2000:
+        candidates = np.quantile(candidates, np.linspace(1, 0, 2000))
+    best, best_iou = float(candidates[0]), -1.0
+    for t in candidates:
+        ious = [region_iou(s >= t, y) for s, y in zip(scores, truths, strict=True)]
+        mean = float(np.mean([v for v in ious if v is not None] or [0.0]))
+        if mean > best_iou:
+            best, best_iou = float(t), mean
+    return min(max(best, 1e-9), 1 - 1e-9)
+
+
 def rank_correlation(a: NDArray[np.float64], b: NDArray[np.float64]) -> float | None:
     """Spearman correlation of ``a`` and ``b`` (None for fewer than 3 values or a constant)."""
     if a.size < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
         return None
     return float(spearmanr(a, b).statistic)
+
+
+@dataclass(frozen=True, eq=False)
+class HeatmapScene:
+    """One object's heatmap: the base configuration (``row``, ``moved`` tool slot), the fixed
+    tool disks, the moved tool's ``kind`` and angle, the grid, the flat indices ``idx`` of its
+    collision-free placements and, on those, the pipeline's ``p_cage`` / ``q_net`` (clearance
+    network on all) and the labeller's ``in_cage`` / ``q_cl``."""
+
+    scene: ObjectScenes
+    row: int
+    moved: int
+    fixed: Disks
+    kind: ToolKind
+    theta: float
+    grid: PlacementGrid
+    idx: NDArray[np.int64]
+    p_cage: NDArray[np.float64]
+    q_net: NDArray[np.float64]
+    in_cage: NDArray[np.bool_]
+    q_cl: NDArray[np.float64]
 
 
 class PlacementTask:
@@ -131,17 +172,23 @@ class PlacementTask:
             ``n_tools`` tools (where there is a region to find).
         n_tools: tools of the base configuration (``n - 1`` stay fixed).
         grid: placements per side (``grid^2`` per heatmap).
-        threshold: ``p_cage`` at or above which a placement counts as caged (None: the
-            calibrated network's threshold, chosen on val).
+        threshold: ``p_cage`` at or above which a placement counts as caged (None: chosen on
+            the ``tune_split`` objects' placement heatmaps, the one with the best mean IoU; with
+            no ``tune_split``, the calibrated network's threshold).
         repeats: timed runs of the heatmap (median reported): the placement grid and the
             pipeline on its collision-free placements (``heatmap_s``), and the pipeline on all
             ``grid^2`` placements (``all_placements_s``).
         split: the dataset split the objects come from.
+        tune_split: the split whose heatmaps choose the threshold (made as the test ones; a
+            placement grid beside a partial cage is in C_cage far more often than the sampler's
+            configurations, so the natural-prevalence threshold would call too little caged).
+        tune_objects: heatmaps (objects of ``tune_split``) that choose the threshold.
     """
 
     def __init__(
         self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float | None = None,
-        repeats: int = 3, split: str = "test",
+        repeats: int = 3, split: str = "test", tune_split: str | None = "val",
+        tune_objects: int = 6,
     ) -> None:
         if not isinstance(n_objects, int) or n_objects < 1:
             raise ValueError(f"n_objects must be a positive int, got {n_objects!r}")
@@ -151,25 +198,45 @@ class PlacementTask:
             raise ValueError(f"repeats must be a positive int, got {repeats!r}")
         self.n_objects, self.n_tools, self.grid = n_objects, n_tools, grid
         self.threshold, self.repeats, self.split = threshold, repeats, split
+        if not isinstance(tune_objects, int) or tune_objects < 1:
+            raise ValueError(f"tune_objects must be a positive int, got {tune_objects!r}")
+        self.tune_split, self.tune_objects = tune_split, tune_objects
 
     def _partial(self, scene: ObjectScenes) -> NDArray[np.bool_]:
         """Rows of ``scene`` that are partial cages (C_cage, Q_cl > 0) of ``n_tools`` tools."""
         labels = scene.labels
         return labels.in_cage & (labels.q_cl > 0) & (scene.configs.n_tools == self.n_tools)
 
+    def _scenes(self, context: EvalContext, split: str, n: int) -> list[ObjectScenes]:
+        """The ``n`` objects of ``split`` with the most partial cages of ``n_tools`` tools."""
+        counts = {s: int(np.sum(self._partial(s))) for s in split_objects(context.data_root,
+                                                                           split)}
+        scenes = sorted((s for s in counts if counts[s]), key=lambda s: -counts[s])
+        if not scenes:
+            raise ValueError(f"no {split!r} object of {context.data_root} has a partial cage "
+                             f"configuration of {self.n_tools} tools")
+        return scenes[:n]
+
+    def _heatmaps(self, pipe: CagePipeline, scenes: list[ObjectScenes],
+                  rng: np.random.Generator, split: str) -> list[HeatmapScene]:
+        return [self._heatmap_scene(pipe, scene, rng)
+                for scene in tqdm(scenes, desc=f"placement heatmaps ({split})", unit="object")]
+
     def run(self, context: EvalContext) -> dict[str, Any]:
         pipe = context.pipeline(self.threshold)
         rng = np.random.default_rng(context.seed)
-        counts = {}  # objects with the most C_cage configurations of n_tools tools first
-        for s in split_objects(context.data_root, self.split):
-            counts[s] = int(np.sum(self._partial(s)))
-        scenes = sorted((s for s in counts if counts[s]), key=lambda s: -counts[s])
-        if not scenes:
-            raise ValueError(f"no {self.split!r} object of {context.data_root} has a partial cage "
-                             f"configuration of {self.n_tools} tools")
+        threshold_source = "given" if self.threshold is not None else "pipeline"
+        if self.threshold is None and self.tune_split is not None:
+            tuning = self._heatmaps(pipe, self._scenes(context, self.tune_split,
+                                                       self.tune_objects),
+                                    np.random.default_rng([context.seed, 1]), self.tune_split)
+            pipe = pipe.with_threshold(best_mean_iou_threshold(
+                [h.p_cage for h in tuning], [h.in_cage for h in tuning]))
+            threshold_source = f"{self.tune_split} placements"
         rows, panels = [], []
-        for scene in tqdm(scenes[: self.n_objects], desc="placement heatmaps", unit="object"):
-            result, panel = self._one_object(pipe, scene, rng)
+        test_scenes = self._scenes(context, self.split, self.n_objects)
+        for heat in self._heatmaps(pipe, test_scenes, rng, self.split):
+            result, panel = self._one_object(pipe, heat)
             rows.append(result)
             panels.append(panel)
         figure = placement_figure(panels)
@@ -185,6 +252,8 @@ class PlacementTask:
             "median_heatmap_s": float(np.median([r["heatmap_s"] for r in rows])),
             "median_all_placements_s": float(np.median([r["all_placements_s"] for r in rows])),
             "figure": FIGURE_FILE,
+            "threshold": pipe.threshold,
+            "threshold_source": threshold_source,
         }
 
     def _heatmap(
@@ -217,11 +286,12 @@ class PlacementTask:
         row = int(order[0])
         return row, int(rng.choice(np.flatnonzero(scene.configs.kind_ids[row] >= 0)))
 
-    def _one_object(
+    def _heatmap_scene(
         self, pipe: CagePipeline, scene: ObjectScenes, rng: np.random.Generator
-    ) -> tuple[dict[str, Any], dict[str, Any]]:
-        """Metrics and figure panel of one object (a random C_cage base configuration, a
-        random tool of it moved)."""
+    ) -> HeatmapScene:
+        """One object's heatmap: a random C_cage base configuration, a random tool of it moved
+        over the grid, the pipeline's raw outputs and the labeller's truth on every
+        collision-free placement."""
         obj = scene.record.disks
         row, moved = self._base_configuration(scene, rng)
         kind_ids, poses = scene.configs.kind_ids[row], scene.configs.poses[row].astype(np.float64)
@@ -231,35 +301,42 @@ class PlacementTask:
         kind = scene.tool_kinds[kind_ids[moved]]
         theta = float(poses[moved, 2])
         grid = placement_grid(obj, fixed, kind, theta, self.grid)
-
-        heatmap_s = median_seconds(lambda: self._heatmap(pipe, obj, fixed, kind, theta),
-                                   self.repeats)
-        all_s = median_seconds(lambda: pipe.evaluate_batch(obj, grid.tools), self.repeats)
-
-        worst = pipe.with_threshold(WORST_CASE_THRESHOLD)
-        valid = grid.valid.reshape(-1)
-        idx = np.flatnonzero(valid)
-        p_cage, q_net = worst.evaluate_batch(obj, [grid.tools[k] for k in idx])
+        idx = np.flatnonzero(grid.valid.reshape(-1))
+        p_cage, q_net = pipe.with_threshold(WORST_CASE_THRESHOLD).evaluate_batch(
+            obj, [grid.tools[k] for k in idx])
         labels = []
         for start in range(0, idx.size, LABEL_CHUNK):
             labels += label_batch(obj, [grid.tools[k] for k in idx[start : start + LABEL_CHUNK]])
+        return HeatmapScene(scene, row, moved, fixed, kind, theta, grid, idx, p_cage, q_net,
+                            np.array([lab.in_cage for lab in labels], dtype=bool),
+                            np.array([lab.q_cl for lab in labels]))
+
+    def _one_object(
+        self, pipe: CagePipeline, heat: HeatmapScene
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Metrics and figure panel of one object's heatmap at ``pipe.threshold``."""
+        obj, grid, idx, p_cage, q_net = heat.scene.record.disks, heat.grid, heat.idx, \
+            heat.p_cage, heat.q_net
+        heatmap_s = median_seconds(
+            lambda: self._heatmap(pipe, obj, heat.fixed, heat.kind, heat.theta), self.repeats)
+        all_s = median_seconds(lambda: pipe.evaluate_batch(obj, grid.tools), self.repeats)
+        in_cage = heat.in_cage
         shape = grid.valid.shape
-        in_cage = np.array([lab.in_cage for lab in labels], dtype=bool)
         maps = PlacementMaps(
             pred_cage=_scatter(idx, p_cage >= pipe.threshold, shape, False),
             pred_q=_scatter(idx, q_net, shape, np.nan),
             true_cage=_scatter(idx, in_cage, shape, False),
-            true_q=_scatter(idx, np.array([lab.q_cl for lab in labels]), shape, np.nan),
+            true_q=_scatter(idx, heat.q_cl, shape, np.nan),
             valid=grid.valid,
         )
         iou = region_iou(maps.pred_cage, maps.true_cage)
         auroc = region_auroc(p_cage, in_cage)
         rho = rank_correlation(maps.pred_q[maps.true_cage], maps.true_q[maps.true_cage])
         result = {
-            "object": scene.record.id,
-            "object_index": scene.record.index,
-            "config_row": row,
-            "moved_tool": kind.name,
+            "object": heat.scene.record.id,
+            "object_index": heat.scene.record.index,
+            "config_row": heat.row,
+            "moved_tool": heat.kind.name,
             "valid_placements": int(grid.valid.sum()),
             "true_region": int(maps.true_cage.sum()),
             "pred_region": int(maps.pred_cage.sum()),
@@ -271,8 +348,9 @@ class PlacementTask:
             "all_placements_s": all_s,
         }
         log.info("%s", result)
-        panel = {"object": obj, "fixed": fixed, "moved": poses[moved, :2], "maps": maps,
-                 "extent": _extent(grid), "title": scene.record.id, "iou": iou, "rho": rho}
+        moved_at = heat.scene.configs.poses[heat.row, heat.moved, :2].astype(np.float64)
+        panel = {"object": obj, "fixed": heat.fixed, "moved": moved_at, "maps": maps,
+                 "extent": _extent(grid), "title": heat.scene.record.id, "iou": iou, "rho": rho}
         return result, panel
 
 

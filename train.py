@@ -10,6 +10,7 @@ monitored metric (``task.monitor``) for Hydra sweepers.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import os
@@ -22,6 +23,7 @@ import hydra
 import lightning
 import torch
 from hydra.utils import instantiate
+from lightning.pytorch.callbacks import EarlyStopping
 from lightning.pytorch.loggers import Logger, TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 
@@ -59,12 +61,29 @@ def write_metrics(path: Path, metrics: dict[str, Any]) -> None:
     path.write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
 
 
+def run_record(data_root: Path) -> dict[str, Any]:
+    """What decides a run's numbers besides its config: the torch thread count, the library
+    versions and the sha256 of the dataset's manifest (which lists every shard's sha256)."""
+    import numpy
+
+    manifest = data_root / "manifest.json"
+    return {
+        "run/num_threads": torch.get_num_threads(),
+        "run/torch": torch.__version__,
+        "run/lightning": lightning.__version__,
+        "run/numpy": numpy.__version__,
+        "run/dataset_sha256": (hashlib.sha256(manifest.read_bytes()).hexdigest()
+                               if manifest.is_file() else None),
+    }
+
+
 def train(cfg: DictConfig) -> dict[str, Any]:
     """Run the job described by ``cfg`` (the composed ``conf/train.yaml``); return its metrics.
 
     The returned dict (also written to ``<paths.output_dir>/metrics.json`` by rank zero) holds the
     ``test/...`` metrics, ``monitor`` (the name of the monitored metric), ``best/<monitor>``
-    (its best validation value), ``best_model_path``, ``global_step`` and, with the
+    (its best validation value), ``best_model_path``, ``global_step``, ``early_stopped``, the
+    ``run/...`` record of what decides the numbers (:func:`run_record`) and, with the
     ``throughput`` callback, ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``. The
     mask task also writes the test F1 / accuracy curves to ``test_curves.json`` and, with
     ``calibrate``, its calibration (stored in the best checkpoint too, ``calibration.json``,
@@ -118,6 +137,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             f"best/{monitor}": None if best_score is None else float(best_score),
             "best_model_path": best_path,
             "global_step": trainer.global_step,
+            "early_stopped": any(isinstance(c, EarlyStopping) and c.wait_count >= c.patience
+                                 for c in callbacks),
+            **run_record(Path(str(cfg.data.root))),
         }
     )
     for callback in callbacks:

@@ -73,9 +73,10 @@ def run_training(overrides: list[str], run_dir: Path, steps: int | None) -> floa
     timing = run_dir / "wall_time.json"
     spent = json.loads(timing.read_text())["seconds"] if timing.is_file() else 0.0
     metrics = run_dir / "metrics.json"
-    if metrics.is_file() and (steps is None
-                              or json.loads(metrics.read_text())["global_step"] >= steps):
-        return spent
+    if metrics.is_file():
+        done = json.loads(metrics.read_text())
+        if steps is None or done["global_step"] >= steps or done.get("early_stopped"):
+            return spent
     last = run_dir / "checkpoints" / "last.ckpt"
     resume = [f"ckpt_path={last}"] if last.is_file() else []
     start = time.perf_counter()
@@ -186,8 +187,11 @@ def write_card(task: str, entry: dict[str, Any]) -> Path:
              "## Training", "",
              f"- command: `{entry['command']}`",
              f"- equivalent to: `python train.py {' '.join(entry['overrides'])}`",
-             f"- steps: {entry['global_step']}; best {entry['monitor']} "
-             f"{entry['best_value']:.4f}",
+             f"- steps: {entry['global_step']}"
+             + (" (early stopping: no val gain in its patience)" if entry.get("early_stopped")
+                else "")
+             + f"; best {entry['monitor']} {entry['best_value']:.4f} (checkpoint "
+             f"`{Path(entry['best_checkpoint']).name}`)",
              f"- wall time: {entry['wall_time_s'] / 60:.1f} min on {entry['machine']}", ""]
     if entry["val_at_doublings"]:
         lines += ["Best val value at each doubling of the steps (training stops being worth "
@@ -283,6 +287,8 @@ def build(task: str, dataset: str, steps: int | None, runs: Path) -> dict[str, A
         "overrides": [o for o in overrides if not o.startswith("hydra.run.dir")],
         "dataset": {"root": dataset, "description": describe(dataset)},
         "global_step": metrics["global_step"],
+        "early_stopped": bool(metrics.get("early_stopped")),
+        "best_checkpoint": Path(metrics["best_model_path"]).name,
         "monitor": monitor,
         "best_value": metrics[f"best/{monitor}"],
         "wall_time_s": wall,

@@ -108,9 +108,12 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     log.info("data: %s", json.dumps(data_summary, sort_keys=True))
     log_run_info(trainer.loggers, cfg, data_summary)
     checkpoint = trainer.checkpoint_callback
-    best_score = None
+    best_score, early_stopped = None, False
     if cfg.train:
         trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
+        # read before testing: loading the best checkpoint restores the callbacks' old states
+        early_stopped = any(isinstance(c, EarlyStopping) and c.wait_count >= c.patience
+                            for c in callbacks)
         best_score = checkpoint.best_model_score if checkpoint is not None else None
         if best_score is None:  # no checkpointing (e.g. fast_dev_run): the last value
             best_score = trainer.callback_metrics.get(cfg.task.monitor)
@@ -137,8 +140,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             f"best/{monitor}": None if best_score is None else float(best_score),
             "best_model_path": best_path,
             "global_step": trainer.global_step,
-            "early_stopped": any(isinstance(c, EarlyStopping) and c.wait_count >= c.patience
-                                 for c in callbacks),
+            "early_stopped": early_stopped,
             **run_record(Path(str(cfg.data.root))),
         }
     )

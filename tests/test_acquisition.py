@@ -160,10 +160,10 @@ def test_scores_of_the_object_itself(known):
     target = 7
     views = query_views(known.disks[target], n_rotations=36)
     found = closest(HammingMetric(known).distances(views), views.angles, 5)
-    scores = score_retrieval(known.disks[target], known, found, {"cells_per_radius": 16}, 5, 2)
+    scores = score_retrieval(known.disks[target], known, found, {"cells_per_radius": 32}, 5, 2)
     assert scores.cf_top1 == 1.0 and 0 < scores.cf_top5 <= 1.0
     assert len(scores.top1) == 1 and len(scores.top25) <= 10
-    assert scores.top1.in_cage[0]  # its own best cage, judged again
+    assert scores.top1.in_cage[0]  # its own best cage, judged again at the dataset's resolution
     row = summarize([scores])
     assert row["cf_top1"] == 100.0 and row["cage_top1"] == 100.0 and row["n_queries"] == 1
     rnd = random_retrieval(len(known), views.angles, 5, np.random.default_rng(0))

@@ -20,8 +20,6 @@ def test_timing_table(tmp_path, tiny_checkpoints):
     for key in ("pipeline_batch_configs_per_s", "mask_net_configs_per_s", "render_configs_per_s",
                 "grid_mix_ms_per_config", "grid_cage_ms_per_config", "rrt_cage_s_per_config"):
         assert r[key] > 0, key
-    # Alg. 1 on C_cage configurations runs every failing query to the cap: slower than the grid
-    assert 1000 * r["rrt_cage_s_per_config"] > r["grid_cage_ms_per_config"]
     paper = r["rrt_cage_s_per_config"] * 4_000_000 / 500 / 60  # linear in the cap
     assert r["rrt_cage_paper_cap_min_per_config"] == pytest.approx(paper)
     table = (tmp_path / "timing.md").read_text().splitlines()

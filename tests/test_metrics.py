@@ -28,6 +28,7 @@ EXPECTED = {
     "f1": 2 * 2 / (2 * 2 + 1 + 1),
     "acc": 3 / 5,
     "mse": (0.04 + 0.36 + 0.36 + 0.01 + 0.09) / 5,
+    "ece": (0.2 + 0.6 + 0.6 + 0.1 + 0.3) / 5,  # each probability alone in its 1/15-wide bin
 }
 
 

@@ -107,7 +107,7 @@ def test_a_wrong_kind_checkpoint_as_a_default_override_is_refused_by_name(tmp_pa
         capture_output=True, text=True, cwd=ROOT, timeout=300,
     )
     assert run.returncode == 1
-    assert f"{clearance}' holds a 'clearance' model, expected 'mask'" in run.stderr
+    assert f"{clearance}' holds a 'clearance' model, expected 'mask'" in run.stdout + run.stderr
     assert not (tmp_path / "results.json").exists()
 
 

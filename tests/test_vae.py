@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 import torch
 
-from cagelearn.checkpoints import load_model, read_checkpoint
+from cagelearn.checkpoints import load_encoder, load_model, read_checkpoint
 from cagelearn.data.object_images import ObjectImageDataModule, augment, invert_half
 from cagelearn.datasets import SHIPPED_DATASETS
-from cagelearn.models.vae import VAE, VAELitModule, block_channels, load_encoder, vae_loss
+from cagelearn.models.vae import VAE, VAELitModule, block_channels, vae_loss
 from cagelearn.render import render_object
 
 ROOT = Path(__file__).resolve().parents[1]

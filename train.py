@@ -14,6 +14,7 @@ import hashlib
 import json
 import logging
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,7 @@ log = logging.getLogger(__name__)
 METRICS_FILE = "metrics.json"
 CURVES_FILE = "test_curves.json"
 CALIBRATION_FILE = "calibration.json"
+RUN_CONFIG_FILE = "run_config.yaml"
 
 
 def instantiate_all(cfg: DictConfig | None) -> list[Any]:
@@ -59,6 +61,29 @@ def write_metrics(path: Path, metrics: dict[str, Any]) -> None:
     """Write ``metrics`` as sorted, indented JSON to ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
+
+
+def check_or_record_config(out_dir: Path, cfg: DictConfig) -> None:
+    """Record the run's config in ``out_dir/run_config.yaml`` (first start), or refuse to resume
+    into a directory recorded with another one (``ValueError`` naming the differing keys)."""
+    from cagelearn.report.seeds import flatten
+
+    config = OmegaConf.to_container(cfg, resolve=False)
+    config.pop("ckpt_path", None)
+    path = out_dir / RUN_CONFIG_FILE
+    if not path.is_file():
+        out_dir.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(path.name + ".partial")
+        partial.write_text(OmegaConf.to_yaml(OmegaConf.create(config)))
+        partial.replace(path)
+        return
+    recorded = flatten(OmegaConf.to_container(OmegaConf.load(path), resolve=False))
+    current = flatten(config)
+    differ = sorted(k for k in recorded.keys() | current.keys()
+                    if repr(recorded.get(k)) != repr(current.get(k)))
+    if differ:
+        raise ValueError(f"bad resume: {out_dir} holds a run of another config (differing: "
+                         f"{', '.join(differ)}); name another hydra.sweep.dir / hydra.run.dir")
 
 
 def run_record(data_root: Path) -> dict[str, Any]:
@@ -89,6 +114,17 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     ``calibrate``, its calibration (stored in the best checkpoint too, ``calibration.json``,
     ``reliability.png``) and the natural-prevalence ``test/natural_...`` metrics.
     """
+    out_dir = Path(cfg.paths.output_dir)
+    ckpt_path = cfg.ckpt_path
+    if cfg.resume:
+        check_or_record_config(out_dir, cfg)
+        if (out_dir / METRICS_FILE).is_file():  # finished: a rerun of the sweep skips it
+            log.info("finished run at %s: skipped (resume=true)", out_dir)
+            return json.loads((out_dir / METRICS_FILE).read_text())
+        last = out_dir / "checkpoints" / "last.ckpt"
+        if ckpt_path is None and last.is_file():
+            log.info("resuming from %s", last)
+            ckpt_path = str(last)
     lightning.seed_everything(cfg.seed, workers=True)
     num_threads = resolve_num_threads(cfg.num_threads)
     if num_threads is not None:
@@ -97,8 +133,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     if torch.cuda.is_available():
         torch.set_float32_matmul_precision(cfg.float32_matmul_precision)
     datamodule = instantiate(cfg.data)  # validates its arguments first: bad values fail here
-    if cfg.ckpt_path is not None:
-        read_checkpoint(cfg.ckpt_path, task=cfg.task.name)  # fail fast on a bad file
+    if ckpt_path is not None:
+        read_checkpoint(ckpt_path, task=cfg.task.name)  # fail fast on a bad file
     model = instantiate(cfg.model)
     callbacks = instantiate_all(cfg.get("callbacks"))
     loggers = instantiate_all(cfg.get("logger"))
@@ -110,7 +146,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     checkpoint = trainer.checkpoint_callback
     best_score, early_stopped = None, False
     if cfg.train:
-        trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
+        trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
         # read before testing: loading the best checkpoint restores the callbacks' old states
         early_stopped = any(isinstance(c, EarlyStopping) and c.wait_count >= c.patience
                             for c in callbacks)
@@ -120,7 +156,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     best_path = checkpoint.best_model_path if checkpoint is not None else ""
     if cfg.test:
         if not cfg.train:
-            test_ckpt = cfg.ckpt_path
+            test_ckpt = ckpt_path
         elif best_path:
             test_ckpt = "best"
         else:
@@ -148,13 +184,13 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         if isinstance(callback, TrainingThroughput):
             metrics.update(callback.summary())
     if trainer.is_global_zero and cfg.test and cfg.task.name == "mask" and cfg.calibrate:
-        metrics.update(calibrate(model, datamodule, best_path, Path(cfg.paths.output_dir),
+        metrics.update(calibrate(model, datamodule, best_path, out_dir,
                                  trainer.loggers))
     if trainer.is_global_zero:
-        write_metrics(Path(cfg.paths.output_dir) / METRICS_FILE, metrics)
+        write_metrics(out_dir / METRICS_FILE, metrics)
         curve = getattr(model, "test_curve", None) if cfg.test else None
         if curve is not None:  # mask task: the F1 / accuracy curves for reports (Fig. 10)
-            write_metrics(Path(cfg.paths.output_dir) / CURVES_FILE, curve.to_dict())
+            write_metrics(out_dir / CURVES_FILE, curve.to_dict())
         log.info("metrics: %s", json.dumps(metrics, sort_keys=True))
     return metrics
 
@@ -185,7 +221,13 @@ def calibrate(model: Any, datamodule: Any, best_path: str, out_dir: Path,
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
 def main(cfg: DictConfig) -> float | None:
     """Hydra entry point; returns the best value of ``task.monitor`` (for sweepers)."""
-    return train(cfg)[f"best/{cfg.task.monitor}"]
+    try:
+        return train(cfg)[f"best/{cfg.task.monitor}"]
+    except ValueError as error:
+        if not str(error).startswith("bad resume"):
+            raise
+        log.error("%s", error)
+        sys.exit(1)
 
 
 if __name__ == "__main__":

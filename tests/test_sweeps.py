@@ -113,3 +113,56 @@ def test_bad_sweep_directories_give_clear_errors(tmp_path, capsys):
     (tmp_path / "multirun.yaml").write_text("{}")
     assert report_main([str(tmp_path)]) == 1
     assert "no finished job" in capsys.readouterr().err
+
+
+def test_killed_sweep_resumes_skipping_finished_runs(tmp_path):
+    """SIGKILL a named sweep while its second run trains; the same command then skips the
+    first run and resumes the second from its last checkpoint."""
+    import os
+    import signal
+    import time
+
+    sweep_dir = tmp_path / "sweep"
+    cmd = [sys.executable, str(ROOT / "train.py"), "-m", "+sweep=cage_ratio",
+           f"data.root={SHIPPED_DATASETS['pc_band']}", "model=multires", "data.cage_ratio=0.1",
+           "seed=0,1", "trainer.max_steps=400", "trainer.val_check_interval=20",
+           "+trainer.limit_val_batches=1", "+trainer.limit_test_batches=2", "data.n_objects=4",
+           "data.batch_size=16", "model.width=2", "num_threads=1", "logger=csv", "calibrate=false",
+           "callbacks.early_stopping=null",
+           f"hydra.sweep.dir={sweep_dir}"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    second = sweep_dir / "1" / "checkpoints" / "last.ckpt"
+    deadline = time.time() + 300
+    while not second.is_file() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert second.is_file() and not (sweep_dir / "1" / "metrics.json").exists()
+    first = (sweep_dir / "0" / "metrics.json").read_text()
+    rerun = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr[-3000:]
+    log = rerun.stdout + rerun.stderr
+    assert "finished run at" in log and "resuming from" in log
+    assert (sweep_dir / "0" / "metrics.json").read_text() == first
+    runs, missing = read_sweep(sweep_dir)
+    assert not missing and sorted(int(r.config["seed"]) for r in runs) == [0, 1]
+    assert all(r.metrics["global_step"] == 400 for r in runs)
+    assert {r.metrics["run/num_threads"] for r in runs} == {1}
+    # the report aggregates the two seeds of the one configuration
+    page = write_report(sweep_dir, tmp_path / "report")["md"].read_text()
+    assert "## Over seeds" in page and page.count("(n=2)") == 3  # mse, auroc, ap
+    # a rerun with another grid into the same directory is refused, naming what differs
+    other = subprocess.run([*cmd[:-1], "data.cage_ratio=0.2", cmd[-1]], cwd=ROOT,
+                           capture_output=True, text=True, timeout=600)
+    assert other.returncode != 0
+    assert "data.cage_ratio" in other.stdout + other.stderr
+
+
+def test_a_seed_list_with_a_repeated_seed_is_refused(tmp_path):
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "train.py"), "-m", "seed=0,1,1", "debug=fast_dev_run",
+         f"hydra.sweep.dir={tmp_path}"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 2
+    assert "bad seed list [0, 1, 1]: seed(s) [1] repeat" in run.stderr
+    assert not any(p.is_dir() for p in tmp_path.iterdir())

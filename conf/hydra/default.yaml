@@ -5,3 +5,6 @@ sweep:
   subdir: ${hydra.job.num}
 job:
   chdir: false
+callbacks:
+  seed_list_check:        # a multirun over seed=0,1,1 is refused before any job starts
+    _target_: cagelearn.hydra_callbacks.SeedListCheck

@@ -5,6 +5,7 @@
 # the scale fixes it rather than picking it from the load). Sized so
 # that the reproduction programme (docs/results/reproduction.md: every sweep at 3 seeds) fits in
 # about 8 hours on a 2-core machine, one run at a time.
+scale_name: medium           # names the sweep directory: outputs/multirun/<task_name>/medium
 data:
   root: ${paths.log_dir}/datasets/${hydra:runtime.choices.data}-cpu
 

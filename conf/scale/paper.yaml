@@ -4,6 +4,7 @@
 # and the paper's budget: 250,000 iterations of batch 100, validation every 100 iterations.
 # Meant for GPUs / a cluster: add trainer=gpu data.num_workers=8 and a launcher
 # (hydra/launcher=submitit_slurm, see sweeps/README.md).
+scale_name: paper           # names the sweep directory: outputs/multirun/<task_name>/paper
 data:
   root: ${paths.log_dir}/datasets/${hydra:runtime.choices.data}-paper
 

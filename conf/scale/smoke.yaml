@@ -4,6 +4,7 @@
 # into outputs/datasets/<dataset>-cpu) and 500 training steps of batch 100 per run (whatever
 # the training set's size: runs on 1 object and on all get the same budget), validation every
 # 100 steps, so that each sweep of sweeps/README.md finishes in <= 30 minutes on a 2-core CPU.
+scale_name: smoke           # names the sweep directory: outputs/multirun/<task_name>/smoke
 data:
   root: ${paths.log_dir}/datasets/${hydra:runtime.choices.data}-cpu
 

@@ -2,7 +2,7 @@
 # Paper Sec. 7.3, Fig. 12: CageClearanceNN trained on 10 / all training objects (paper: 1 / 10 /
 # 100 / 1000 / all; add data.n_objects=1,10,100,1000,null at paper scale), multires
 # and single-res, on PC-general and PC-band (test MSE on Q_cl x 0.1, also per Q_cl interval).
-#   python train.py -m +sweep=clearance_objects [scale=smoke|paper]
+#   python train.py -m +sweep=clearance_objects [scale=smoke|medium|paper] [seed=0,1,2]
 defaults:
   - override /scale: smoke
   - override /task: clearance
@@ -10,8 +10,12 @@ defaults:
 task_name: sweep_clearance_objects
 tags: [sweep, clearance_objects]
 
+resume: true                # a rerun skips finished runs and resumes killed ones (last.ckpt)
+
 hydra:
   mode: MULTIRUN
+  sweep:
+    dir: ${paths.log_dir}/multirun/${task_name}/${scale_name}   # named: rerun = resume
   sweeper:
     params:
       data: pc_general,pc_band

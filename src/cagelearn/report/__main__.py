@@ -13,7 +13,8 @@ import sys
 from pathlib import Path
 
 from cagelearn.plotting.io import save_figure
-from cagelearn.report.runs import read_sweep
+from cagelearn.report.runs import Run, read_sweep
+from cagelearn.report.seeds import seed_table
 from cagelearn.report.sweeps import SWEEPS, Cell, Report
 
 
@@ -25,7 +26,11 @@ def _format(value: Cell) -> str:
     return str(value)
 
 
-def markdown(report: Report, sweep_dir: Path, missing: list[Path]) -> str:
+SEED_METRICS = ("test/mse", "test/auroc", "test/ap")
+"""The metrics summarized over seeds (those a sweep's runs have)."""
+
+
+def markdown(report: Report, sweep_dir: Path, missing: list[Path], runs: list[Run]) -> str:
     """The report as a Markdown page."""
     lines = [f"# {report.title}", "", f"Sweep: `{sweep_dir.name}` "
              f"({len(report.rows)} finished runs). Test sets: unseen objects; mask task test "
@@ -35,6 +40,11 @@ def markdown(report: Report, sweep_dir: Path, missing: list[Path]) -> str:
     lines += ["| " + " | ".join(_format(v) for v in row) + " |" for row in report.rows]
     if report.notes:
         lines += ["", f"Paper: {report.notes}"]
+    over_seeds = seed_table(runs, SEED_METRICS)
+    if over_seeds:
+        lines += ["", "## Over seeds", "", "Mean ± half-width of the 95 % Student-t interval "
+                  "(n seeds) per configuration; a difference is resolved only where the "
+                  "intervals do not overlap.", "", *over_seeds]
     if missing:
         lines += ["", "Not finished (left out): " + ", ".join(p.name for p in missing)]
     return "\n".join(lines) + "\n"
@@ -51,7 +61,7 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path | None = None) -> di
     out = Path(out_dir) if out_dir is not None else root / "report"
     out.mkdir(parents=True, exist_ok=True)
     paths = {"md": out / f"{name}.md", "csv": out / f"{name}.csv", "png": out / f"{name}.png"}
-    paths["md"].write_text(markdown(report, root, missing))
+    paths["md"].write_text(markdown(report, root, missing, runs))
     with paths["csv"].open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(report.columns)

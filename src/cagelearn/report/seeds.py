@@ -140,3 +140,22 @@ def check_seed_list(seeds: Sequence[int]) -> list[int]:
     if duplicated:
         raise ValueError(f"bad seed list {list(seeds)}: seed(s) {duplicated} repeat")
     return values
+
+
+def seed_table(runs: Sequence[Run], metrics: Sequence[str]) -> list[str]:
+    """Markdown lines of ``metrics`` over seeds, one row per configuration (the keys in which
+    the configurations differ, then ``mean ± half-width of the 95 % interval (n)``); empty if no
+    configuration has more than one seed."""
+    groups = group_by_config(runs)
+    if all(len(g) < 2 for g in groups):
+        return []
+    keys = differing_keys([g[0] for g in groups]) if len(groups) > 1 else []
+    present = [m for m in metrics if all(m in r.metrics for r in runs)]
+    lines = ["| " + " | ".join([*keys, *present]) + " |",
+             "|" + "---|" * (len(keys) + len(present))]
+    for group in groups:
+        flat = flatten(group[0].config)
+        cells = [str(flat.get(k, "")) for k in keys]
+        cells += [summarize(group, m).text() for m in present]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines

@@ -75,3 +75,16 @@ def test_escape_task_does_not_depend_on_the_workers(tmp_path, tiny_checkpoints):
     assert here["per_config"]["mean"] == row["per_config"]["mean"]
     assert here["per_config"]["q_cl"] == row["per_config"]["q_cl"]
     assert here["pearson_q_cl_predicted"] is None
+
+
+def test_pearson_interval_is_the_fisher_z_interval():
+    from cagelearn.evaluation.escape import pearson, pearson_interval
+
+    a = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0])
+    b = np.array([2.0, 1.0, 4.0, 3.0, 7.0, 5.0, 6.0, 9.0, 10.0, 8.0])
+    r = pearson(a, b)
+    half = 1.959964 / np.sqrt(a.size - 3)
+    low, high = pearson_interval(a, b)
+    assert low == pytest.approx(np.tanh(np.arctanh(r) - half), abs=1e-6)
+    assert high == pytest.approx(np.tanh(np.arctanh(r) + half), abs=1e-6)
+    assert pearson_interval(a[:3], b[:3]) is None

@@ -102,6 +102,16 @@ def pearson(a: NDArray[np.float64], b: NDArray[np.float64]) -> float | None:
     return float(pearsonr(a, b).statistic)
 
 
+def pearson_interval(a: NDArray[np.float64], b: NDArray[np.float64],
+                     confidence: float = 0.95) -> list[float] | None:
+    """The Fisher-z ``confidence`` interval ``[low, high]`` of the Pearson correlation of ``a``
+    and ``b`` (None where :func:`pearson` is None or for fewer than 4 values)."""
+    if a.size < 4 or pearson(a, b) is None:
+        return None
+    interval = pearsonr(a, b).confidence_interval(confidence)
+    return [float(interval.low), float(interval.high)]
+
+
 class EscapeTask:
     """Random-shaking escape times against Q_cl (module docstring).
 
@@ -161,6 +171,7 @@ class EscapeTask:
                 "mean_variance_normalised": float(var.mean()),
                 "escaped_fraction": float(np.mean(times[o] < self.params.t_max)),
                 "pearson_q_cl": r_mean["q"],
+                "pearson_q_cl_ci95": pearson_interval(mean, cage.q_cl),
                 "pearson_q_cl_predicted": None if q_net is None else pearson(mean, q_net[o]),
                 "pearson_eps_col": r_mean["eps"],
                 "spearman_mean_variance": None if np.ptp(mean) == 0 or np.ptp(var) == 0

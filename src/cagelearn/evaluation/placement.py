@@ -227,12 +227,17 @@ class PlacementTask:
         rng = np.random.default_rng(context.seed)
         threshold_source = "given" if self.threshold is not None else "pipeline"
         if self.threshold is None and self.tune_split is not None:
-            tuning = self._heatmaps(pipe, self._scenes(context, self.tune_split,
-                                                       self.tune_objects),
-                                    np.random.default_rng([context.seed, 1]), self.tune_split)
-            pipe = pipe.with_threshold(best_mean_iou_threshold(
-                [h.p_cage for h in tuning], [h.in_cage for h in tuning]))
-            threshold_source = f"{self.tune_split} placements"
+            try:
+                tune_scenes = self._scenes(context, self.tune_split, self.tune_objects)
+            except ValueError as error:  # no partial cage to tune on: keep the pipeline's
+                log.warning("placement threshold not tuned: %s", error)
+                tune_scenes = []
+            if tune_scenes:
+                tuning = self._heatmaps(pipe, tune_scenes, np.random.default_rng(
+                    [context.seed, 1]), self.tune_split)
+                pipe = pipe.with_threshold(best_mean_iou_threshold(
+                    [h.p_cage for h in tuning], [h.in_cage for h in tuning]))
+                threshold_source = f"{self.tune_split} placements"
         rows, panels = [], []
         test_scenes = self._scenes(context, self.split, self.n_objects)
         for heat in self._heatmaps(pipe, test_scenes, rng, self.split):

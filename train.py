@@ -63,9 +63,15 @@ def write_metrics(path: Path, metrics: dict[str, Any]) -> None:
     path.write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
 
 
+class ResumeConflict(ValueError):
+    """A run directory to resume holds a run of another config."""
+
+
 def check_or_record_config(out_dir: Path, cfg: DictConfig) -> None:
     """Record the run's config in ``out_dir/run_config.yaml`` (first start), or refuse to resume
-    into a directory recorded with another one (``ValueError`` naming the differing keys)."""
+    into a directory recorded with another one (:class:`ResumeConflict` naming the differing
+    keys)."""
+    from cagelearn.data.schema import atomic_write_bytes
     from cagelearn.report.seeds import flatten
 
     config = OmegaConf.to_container(cfg, resolve=False)
@@ -73,17 +79,16 @@ def check_or_record_config(out_dir: Path, cfg: DictConfig) -> None:
     path = out_dir / RUN_CONFIG_FILE
     if not path.is_file():
         out_dir.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(path.name + ".partial")
-        partial.write_text(OmegaConf.to_yaml(OmegaConf.create(config)))
-        partial.replace(path)
+        atomic_write_bytes(path, OmegaConf.to_yaml(OmegaConf.create(config)).encode())
         return
     recorded = flatten(OmegaConf.to_container(OmegaConf.load(path), resolve=False))
     current = flatten(config)
     differ = sorted(k for k in recorded.keys() | current.keys()
                     if repr(recorded.get(k)) != repr(current.get(k)))
     if differ:
-        raise ValueError(f"bad resume: {out_dir} holds a run of another config (differing: "
-                         f"{', '.join(differ)}); name another hydra.sweep.dir / hydra.run.dir")
+        raise ResumeConflict(f"cannot resume: {out_dir} holds a run of another config "
+                             f"(differing: {', '.join(differ)}); name another hydra.sweep.dir "
+                             "/ hydra.run.dir")
 
 
 def run_record(data_root: Path) -> dict[str, Any]:
@@ -207,13 +212,12 @@ def calibrate(model: Any, datamodule: Any, best_path: str, out_dir: Path,
     if best_path:
         store_calibration(best_path, outcome.calibration)
     write_metrics(out_dir / CALIBRATION_FILE, outcome.calibration.to_dict())
-    prevalence = outcome.metrics["test/natural_prevalence"]
+    figure = reliability_figure(outcome.before, outcome.after,
+                                outcome.metrics["test/natural_prevalence"])
     for logger in loggers:
         if isinstance(logger, TensorBoardLogger):
-            figure = reliability_figure(outcome.before, outcome.after, prevalence)
-            logger.experiment.add_figure("test/reliability", figure)
-    save_figure(reliability_figure(outcome.before, outcome.after, prevalence),
-                out_dir / "reliability.png")
+            logger.experiment.add_figure("test/reliability", figure, close=False)
+    save_figure(figure, out_dir / "reliability.png")
     log.info("calibration: %s", json.dumps(outcome.calibration.to_dict()))
     return outcome.metrics
 
@@ -223,9 +227,7 @@ def main(cfg: DictConfig) -> float | None:
     """Hydra entry point; returns the best value of ``task.monitor`` (for sweepers)."""
     try:
         return train(cfg)[f"best/{cfg.task.monitor}"]
-    except ValueError as error:
-        if not str(error).startswith("bad resume"):
-            raise
+    except ResumeConflict as error:
         log.error("%s", error)
         sys.exit(1)
 

@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 import torch
-from torchmetrics.functional.classification import binary_auroc, binary_average_precision
 
 from cagelearn.checkpoints import (
     PRETRAINED_DIR,
@@ -34,7 +33,7 @@ from cagelearn.checkpoints import (
 )
 from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
-from cagelearn.models.scores import split_scores
+from cagelearn.models.scores import scores_of, split_scores
 
 DATASET = "outputs/datasets/pc_band-cpu"
 SHIPPED = "data/pc_band"
@@ -93,19 +92,21 @@ HELD_OUT_CONFIGS = 2000
 """PC-band configurations labelled per held-out real mesh for the cards."""
 
 
-def held_out_scores(task: str, model: Any) -> dict[str, float]:
+def held_out_scores(task: str, model: Any, dataset: str) -> dict[str, dict[str, float]]:
     """Scores of a mask / clearance network on the held-out real meshes (duck, teddy, bunny,
     mug, lego, torus; no training mix draws them): ``HELD_OUT_CONFIGS`` seeded PC-band
-    configurations each, labelled by the grid labeller at the datasets' resolution; mask:
-    AUROC / AP at the natural prevalence and on a balanced subset; clearance: MSE (labels
-    scaled by q_scale) on the C_cage ones."""
+    configurations each, labelled by the grid labeller at ``dataset``'s resolution; mask: at the
+    natural prevalence and on a balanced subset; clearance: on the C_cage ones."""
     from cagelearn.caging import label_batch
+    from cagelearn.evaluation.acquisition import labeller_options
     from cagelearn.pipeline import CagePipeline
     from cagelearn.sampling import sample_configurations
     from cagelearn.shapes.meshes import HELD_OUT_MESHES, held_out_mesh_shape
     from cagelearn.tools import default_tool_kinds
 
     kinds = default_tool_kinds()
+    options = labeller_options(DatasetStore.open(dataset))
+    renderer = CagePipeline(model, model)
     outputs, cage, q_cl = [], [], []
     for k, name in enumerate(sorted(HELD_OUT_MESHES)):
         approx = approximate_by_disks(held_out_mesh_shape(name).polygon)
@@ -113,28 +114,22 @@ def held_out_scores(task: str, model: Any) -> dict[str, float]:
                                         kinds=kinds, rng=np.random.default_rng([7, k]),
                                         a_e=approx.a_e)
         tools = [configs.tool_disks(i, kinds) for i in range(len(configs.kind_ids))]
-        labels = label_batch(approx.disks, tools, cells_per_radius=32)
-        images = CagePipeline(model, model).render(approx.disks, tools)
+        labels = label_batch(approx.disks, tools, **options)
         with torch.inference_mode():
-            outputs.append(model.predictor()(torch.from_numpy(images)).double().numpy())
+            images = torch.from_numpy(renderer.render(approx.disks, tools))
+            outputs.append(model.predictor()(images).double().numpy())
         cage += [lab.in_cage for lab in labels]
         q_cl += [lab.q_cl for lab in labels]
-    out, y, q = np.concatenate(outputs), np.array(cage), np.array(q_cl)
+    out, y = np.concatenate(outputs), np.array(cage)
+    targets = {"in_cage": y.astype(np.float64), "q_cl": np.array(q_cl)}
     if task == "clearance":
-        scale = float(model.hparams.q_scale)
-        return {"mse": float(np.mean((scale * (out[y] - q[y])) ** 2)), "n": int(y.sum())}
+        return {"cage": scores_of(model, out[y], {k: v[y] for k, v in targets.items()})}
     rng = np.random.default_rng(0)
     balanced = np.concatenate([np.flatnonzero(y), rng.choice(np.flatnonzero(~y), int(y.sum()),
                                                              replace=False)])
-    probs, labels = torch.from_numpy(out).float(), torch.from_numpy(y.astype(np.int64))
-    return {
-        "natural_auroc": float(binary_auroc(probs, labels)),
-        "natural_ap": float(binary_average_precision(probs, labels)),
-        "balanced_auroc": float(binary_auroc(probs[balanced], labels[balanced])),
-        "balanced_ap": float(binary_average_precision(probs[balanced], labels[balanced])),
-        "prevalence": float(y.mean()),
-        "n": int(y.size),
-    }
+    return {"natural": scores_of(model, out, targets),
+            "balanced": scores_of(model, out[balanced],
+                                  {k: v[balanced] for k, v in targets.items()})}
 
 
 def val_curve(run_dir: Path, monitor: str) -> list[tuple[int, float]]:
@@ -163,18 +158,19 @@ def at_doublings(curve: list[tuple[int, float]], better: str) -> list[tuple[int,
         step = min(2 * step, last)
 
 
-def export(task: str, best: Path, shipped_scores: dict[str, float]) -> tuple[Path, str]:
-    """Write ``<task>.pt`` (float16 if it changes the shipped-subset scores by <= 1e-4)."""
+def export(task: str, best: Path, shipped_scores: dict[str, float]
+           ) -> tuple[Path, str, dict[str, float]]:
+    """Write ``<task>.pt`` (float16 if it changes the shipped-subset scores by <= 1e-4); return
+    its path, dtype and the shipped-subset scores of the written file."""
     target = PRETRAINED_DIR / f"{task}.pt"
     export_weights(best, target, half=True)
-    half_model = load_model(target, task)
-    half_scores = split_scores(task, half_model, SHIPPED)["all"]
+    half_scores = split_scores(task, load_model(target, task), SHIPPED)["all"]
     key = KEY_METRIC[task]
     if abs(half_scores[key] - shipped_scores[key]) <= HALF_TOLERANCE * max(1.0, abs(
             shipped_scores[key])):
-        return target, "float16"
+        return target, "float16", half_scores
     export_weights(best, target, half=False)
-    return target, "float32"
+    return target, "float32", shipped_scores
 
 
 def write_card(task: str, entry: dict[str, Any]) -> Path:
@@ -202,18 +198,11 @@ def write_card(task: str, entry: dict[str, Any]) -> Path:
     lines += ["## Test metrics on unseen objects", "",
               "The dataset's test split (objects never trained or validated on)"
               + (", balanced set (50 % C_cage)" if task == "mask" else "") + ":", ""]
-    keys = [k for k in next(iter(entry["test"].values())) if k != "n"] + ["n"]
-    lines += ["| objects | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
-    for group, values in entry["test"].items():
-        lines.append(f"| {group} | " + " | ".join(_fmt(values.get(k)) for k in keys) + " |")
+    lines += _table(entry["test"], "objects")
     if entry.get("held_out_meshes"):
-        held = entry["held_out_meshes"]
-        keys = list(held)
         lines += ["", f"Held-out real meshes (duck, teddy, bunny, mug, lego, torus: no training "
-                  f"mix draws them), {HELD_OUT_CONFIGS} labelled PC-band configurations each"
-                  + (" (C_cage ones)" if task == "clearance" else "") + ":", "",
-                  "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys),
-                  "| " + " | ".join(_fmt(held[k]) for k in keys) + " |"]
+                  f"mix draws them), {HELD_OUT_CONFIGS} labelled PC-band configurations each:",
+                  "", *_table(entry["held_out_meshes"], "configurations")]
     if entry.get("calibration"):
         cal = entry["calibration"]
         nat = entry["natural"]
@@ -244,6 +233,15 @@ def write_card(task: str, entry: dict[str, Any]) -> Path:
     return path
 
 
+def _table(rows: dict[str, dict[str, Any]], first: str) -> list[str]:
+    """Markdown lines of ``{row name: {metric: value}}``, ``n`` last."""
+    keys = [k for k in next(iter(rows.values())) if k != "n"] + ["n"]
+    lines = [f"| {first} | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
+    lines += [f"| {name} | " + " | ".join(_fmt(values.get(k)) for k in keys) + " |"
+              for name, values in rows.items()]
+    return lines
+
+
 def _fmt(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.4f}"
@@ -251,6 +249,7 @@ def _fmt(value: Any) -> str:
 
 
 def describe(root: str) -> str:
+    """One line on the dataset at ``root``: objects, mesh share, split, configurations."""
     store = DatasetStore.open(root)
     params = store.manifest.params
     counts = {s: sum(r.split == s for r in store.objects) for s in ("train", "val", "test")}
@@ -273,7 +272,7 @@ def build(task: str, dataset: str, steps: int | None, runs: Path) -> dict[str, A
     best = resolve_checkpoint(run_dir)
     model = load_model(best, task)
     shipped = split_scores(task, model, SHIPPED)["all"]
-    target, dtype = export(task, best, shipped)
+    target, dtype, exported = export(task, best, shipped)
     monitor = metrics["monitor"]
     better = "min" if task != "mask" else "max"
     entry: dict[str, Any] = {
@@ -297,11 +296,10 @@ def build(task: str, dataset: str, steps: int | None, runs: Path) -> dict[str, A
         "val_at_doublings": at_doublings(val_curve(run_dir, monitor), better),
         "test": split_scores(task, model, dataset),
         "check": {"root": SHIPPED, "split": "test", "metric": KEY_METRIC[task],
-                  "value": split_scores(task, load_model(target, task), SHIPPED)["all"][
-                      KEY_METRIC[task]]},
+                  "value": exported[KEY_METRIC[task]]},
     }
     if task != "vae":
-        entry["held_out_meshes"] = held_out_scores(task, model)
+        entry["held_out_meshes"] = held_out_scores(task, model, dataset)
     if task == "mask":
         calibration = json.loads((run_dir / "calibration.json").read_text())
         entry["calibration"] = calibration

@@ -19,6 +19,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf, open_dict
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from cagelearn.checkpoints import load_calibration
+
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 MASK_TEST_KEYS = {"test/auroc", "test/ap", "test/f1", "test/acc", "test/mse"}
@@ -163,6 +165,15 @@ def test_limited_run_logs_to_tensorboard_and_resumes_exactly(tmp_path):
     assert scalar_steps(first, "perf/train_samples_per_s")
     assert metrics["perf/train_samples_per_s"] > 0
     assert 0 < metrics["perf/data_wait_fraction"] < 1
+    # the mask run is calibrated on the natural val split, and records what decides its numbers
+    assert 0 <= metrics["test/ece"] <= 1 and 0 <= metrics["test/natural_ap"] <= 1
+    assert 0 < metrics["test/natural_prevalence"] < 0.05
+    calibration = load_calibration(best)
+    assert calibration is not None and calibration.method == "platt"
+    assert calibration.to_dict() == json.loads((first / "calibration.json").read_text())
+    assert (first / "reliability.png").stat().st_size > 5_000
+    assert metrics["run/num_threads"] >= 1
+    assert len(metrics["run/dataset_sha256"]) == 64 and metrics["early_stopped"] is False
 
     last = first / "checkpoints" / "last.ckpt"
     resumed = run_train(

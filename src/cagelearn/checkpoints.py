@@ -208,12 +208,11 @@ def store_calibration(path: str | PathLike[str], calibration: Calibration) -> No
 
 
 def export_weights(
-    source: str | PathLike[str], target: str | PathLike[str], half: bool = False,
-    extra: dict[str, Any] | None = None,
+    source: str | PathLike[str], target: str | PathLike[str], half: bool = False
 ) -> Path:
     """Write the checkpoint ``source`` as a weights-only file at ``target``: its
-    ``state_dict`` (floating tensors in float16 if ``half``), ``hyper_parameters``, its
-    ``calibration`` if any, and ``extra`` plain values; no optimizer or trainer state."""
+    ``state_dict`` (floating tensors in float16 if ``half``), ``hyper_parameters`` and its
+    ``calibration`` if any; no optimizer or trainer state."""
     content = read_checkpoint(source)
     state = {
         k: (v.half() if half and v.is_floating_point() else v).contiguous()
@@ -222,7 +221,6 @@ def export_weights(
     out: dict[str, Any] = {"state_dict": state, "hyper_parameters": content["hyper_parameters"]}
     if "calibration" in content:
         out["calibration"] = content["calibration"]
-    out.update(extra or {})
     file = Path(target)
     file.parent.mkdir(parents=True, exist_ok=True)
     _atomic_save(out, file)

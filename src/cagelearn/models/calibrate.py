@@ -8,7 +8,7 @@ corrected and calibrated) and on the balanced test set after the logit prior shi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import matplotlib.pyplot as plt
@@ -58,8 +58,7 @@ def calibrate_mask(model: CageLitModule, datamodule: CageDataModule) -> Calibrat
     p_test, y_test = predict_probabilities(model, datamodule.natural_dataloader("test"))
     p_bal, y_bal = predict_probabilities(model, datamodule.test_dataloader())
     platt = fit_calibration(p_val, y_val)
-    calibration = Calibration(platt.scale, platt.bias, platt.prevalence,
-                              threshold=best_iou_threshold(platt(p_val), y_val), method="platt")
+    calibration = replace(platt, threshold=best_iou_threshold(platt(p_val), y_val))
     prior = prior_correction(datamodule.cage_ratio, float(y_val.mean()))
     metrics: dict[str, float] = {
         "test/natural_prevalence": float(y_test.mean()),

@@ -54,12 +54,15 @@ def cage_scores(
     out = {}
     for name, rows in selections.items():
         if rows.any():
-            out[name] = _scores(model, outputs[rows], {k: v[rows] for k, v in targets.items()})
+            out[name] = scores_of(model, outputs[rows],
+                                  {k: v[rows] for k, v in targets.items()})
     return out
 
 
-def _scores(model: CageLitModule, outputs: NDArray[np.float64],
-            targets: dict[str, NDArray[np.float64]]) -> dict[str, float]:
+def scores_of(model: CageLitModule, outputs: NDArray[np.float64],
+              targets: Mapping[str, NDArray[np.float64]]) -> dict[str, float]:
+    """The :func:`cage_scores` of ``model``'s ``outputs`` ``(N,)`` against ``targets``
+    (``in_cage`` for the mask task, ``q_cl`` for the clearance task, ``(N,)`` each)."""
     if model.hparams.task == "mask":
         labels = torch.from_numpy(targets["in_cage"].round().astype(np.int64))
         probs = torch.from_numpy(outputs).float()

@@ -104,11 +104,7 @@ def summarize(runs: Sequence[Run], metric: str) -> SeedSummary:
     if differ:
         raise ValueError(f"runs differ in more than the seed: {', '.join(differ)}; "
                          "aggregate each configuration on its own")
-    seeds = [int(r.config[SEED_KEY]) for r in runs]
-    duplicated = sorted({s for s in seeds if seeds.count(s) > 1})
-    if duplicated:
-        raise ValueError(f"seed(s) {duplicated} occur more than once: a seed list must not "
-                         "repeat a seed")
+    seeds = check_seed_list([r.config[SEED_KEY] for r in runs])
     values = []
     for run in runs:
         value = run.metrics.get(metric)

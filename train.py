@@ -15,6 +15,7 @@ import json
 import logging
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -114,11 +115,13 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     ``test/...`` metrics, ``monitor`` (the name of the monitored metric), ``best/<monitor>``
     (its best validation value), ``best_model_path``, ``global_step``, ``early_stopped``, the
     ``run/...`` record of what decides the numbers (:func:`run_record`) and, with the
-    ``throughput`` callback, ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``. The
-    mask task also writes the test F1 / accuracy curves to ``test_curves.json`` and, with
+    ``throughput`` callback, ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``;
+    ``perf/wall_s`` is the wall time of this start (the last part, for a resumed run). The mask
+    task also writes the test F1 / accuracy curves to ``test_curves.json`` and, with
     ``calibrate``, its calibration (stored in the best checkpoint too, ``calibration.json``,
     ``reliability.png``) and the natural-prevalence ``test/natural_...`` metrics.
     """
+    started = time.perf_counter()
     out_dir = Path(cfg.paths.output_dir)
     ckpt_path = cfg.ckpt_path
     if cfg.resume:
@@ -191,6 +194,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     if trainer.is_global_zero and cfg.test and cfg.task.name == "mask" and cfg.calibrate:
         metrics.update(calibrate(model, datamodule, best_path, out_dir,
                                  trainer.loggers))
+    metrics["perf/wall_s"] = time.perf_counter() - started  # this start only (not resumed parts)
     if trainer.is_global_zero:
         write_metrics(out_dir / METRICS_FILE, metrics)
         curve = getattr(model, "test_curve", None) if cfg.test else None

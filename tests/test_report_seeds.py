@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -58,6 +59,16 @@ def test_mixed_configs_are_refused_naming_the_keys() -> None:
         summarize(runs, "test/mse")
     assert differing_keys(runs) == ["data.cage_ratio", "model.arch"]
     assert [len(g) for g in group_by_config([*runs, run(3, 0.4)])] == [2, 1, 1]
+
+
+def test_runs_of_other_config_group_choices_are_other_configurations() -> None:
+    """The written config keeps ``data.root: ...${hydra:runtime.choices.data}...``: the same
+    text for PC-general and PC-band; the choices tell them apart."""
+    general = [replace(run(s, 0.1), choices={"data": "pc_general"}) for s in range(2)]
+    band = [replace(run(s, 0.2), choices={"data": "pc_band"}) for s in range(2)]
+    assert [len(g) for g in group_by_config([*general, *band])] == [2, 2]
+    with pytest.raises(ValueError, match=r"choices\.data"):
+        summarize([general[0], band[1]], "test/mse")
 
 
 def test_repeated_seeds_are_refused() -> None:

@@ -65,10 +65,11 @@ def test_report_sets_the_papers_numbers_beside_ours(cage_ratio_sweep, tmp_path):
     assert paths["png"].stat().st_size > 10_000
 
 
-def fake_job(job_dir: Path, sweep: str, data: str, arch: str, n_objects, metrics: dict) -> None:
+def fake_job(job_dir: Path, sweep: str, data: str, arch: str, n_objects, metrics: dict,
+             seed: int = 0) -> None:
     """A job directory laid out as train.py writes one (its config, choices and metrics)."""
     (job_dir / ".hydra").mkdir(parents=True)
-    config = {"task_name": f"sweep_{sweep}", "model": {"arch": arch},
+    config = {"task_name": f"sweep_{sweep}", "seed": seed, "model": {"arch": arch},
               "data": {"cage_ratio": 0.1, "n_objects": n_objects}}
     (job_dir / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config))
     choices = {"hydra": {"runtime": {"choices": {"data": data, "model": arch}}}}
@@ -151,7 +152,7 @@ def test_killed_sweep_resumes_skipping_finished_runs(tmp_path):
     assert {r.metrics["run/num_threads"] for r in runs} == {1}
     # the report aggregates the two seeds of the one configuration
     page = write_report(sweep_dir, tmp_path / "report")["md"].read_text()
-    assert "## Over seeds" in page and page.count("(n=2)") == 3  # mse, auroc, ap
+    assert "## Over seeds" in page and "\n| multires | 0.1 | 2 | " in page
     # a rerun with another grid into the same directory is refused, naming what differs
     other = subprocess.run([*cmd[:-1], "data.cage_ratio=0.2", cmd[-1]], cwd=ROOT,
                            capture_output=True, text=True, timeout=600)

@@ -1,8 +1,10 @@
 """``python -m cagelearn.report SWEEP_DIR [--out DIR]``: tables and figure of a finished sweep.
 
-Writes ``<sweep>.md`` (Markdown table beside the paper's numbers), ``<sweep>.csv`` and
-``<sweep>.png`` into ``--out`` (default: ``SWEEP_DIR/report``). Jobs still running or failed
-(no ``metrics.json``) are listed and left out.
+Writes into ``--out`` (default: ``SWEEP_DIR/report``) ``<sweep>.md`` (one row per configuration,
+mean ± 95 % t interval over its seeds beside the paper's numbers, and the findings with their
+verdicts), ``<sweep>.csv`` (one row per run), ``<sweep>.png`` (means with error bars) and
+``<sweep>_findings.json`` (the findings, :func:`cagelearn.report.findings.read_findings`). Jobs
+still running or failed (no ``metrics.json``) are listed and left out.
 """
 
 from __future__ import annotations
@@ -13,45 +15,35 @@ import sys
 from pathlib import Path
 
 from cagelearn.plotting.io import save_figure
-from cagelearn.report.runs import Run, read_sweep
-from cagelearn.report.seeds import seed_table
-from cagelearn.report.sweeps import SWEEPS, Cell, Report
+from cagelearn.report.findings import markdown_lines, write_findings
+from cagelearn.report.runs import read_sweep
+from cagelearn.report.sweeps import SWEEPS, Report
 
 
-def _format(value: Cell) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return str(value)
-
-
-SEED_METRICS = ("test/mse", "test/auroc", "test/ap")
-"""The metrics summarized over seeds (those a sweep's runs have)."""
-
-
-def markdown(report: Report, sweep_dir: Path, missing: list[Path], runs: list[Run]) -> str:
+def markdown(report: Report, sweep_dir: Path, missing: list[Path]) -> str:
     """The report as a Markdown page."""
-    lines = [f"# {report.title}", "", f"Sweep: `{sweep_dir.name}` "
-             f"({len(report.rows)} finished runs). Test sets: unseen objects; mask task test "
-             "sets 50 % C_cage. Empty cells: no value.", ""]
-    lines += ["| " + " | ".join(report.columns) + " |",
-              "|" + "---|" * len(report.columns)]
-    lines += ["| " + " | ".join(_format(v) for v in row) + " |" for row in report.rows]
+    lines = [f"# {report.title}", "", f"Sweep: `{sweep_dir.name}` ({len(report.rows)} finished "
+             f"runs, {len(report.table_rows)} configurations). Test sets: unseen objects; mask "
+             "task test sets 50 % C_cage. Empty cells: no value.", "",
+             "## Over seeds", "", "One row per configuration: mean ± half-width of the 95 % "
+             "Student-t interval over its n seeds (the value itself where n = 1); the CSV holds "
+             "every run.", ""]
+    lines += ["| " + " | ".join(report.table_columns) + " |",
+              "|" + "---|" * len(report.table_columns)]
+    lines += ["| " + " | ".join(row) + " |" for row in report.table_rows]
     if report.notes:
         lines += ["", f"Paper: {report.notes}"]
-    over_seeds = seed_table(runs, SEED_METRICS)
-    if over_seeds:
-        lines += ["", "## Over seeds", "", "Mean ± half-width of the 95 % Student-t interval "
-                  "(n seeds) per configuration; a difference is resolved only where the "
-                  "intervals do not overlap.", "", *over_seeds]
+    findings = markdown_lines(report.findings)
+    if findings:
+        lines += ["", *findings]
     if missing:
         lines += ["", "Not finished (left out): " + ", ".join(p.name for p in missing)]
     return "\n".join(lines) + "\n"
 
 
 def write_report(sweep_dir: str | Path, out_dir: str | Path | None = None) -> dict[str, Path]:
-    """Write the Markdown, CSV and PNG of the sweep at ``sweep_dir``; return their paths."""
+    """Write the Markdown, CSV, PNG and findings JSON of the sweep at ``sweep_dir``; return
+    their paths."""
     root = Path(sweep_dir)
     runs, missing = read_sweep(root)
     name = runs[0].sweep_name
@@ -60,13 +52,15 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path | None = None) -> di
     report = SWEEPS[name](runs)
     out = Path(out_dir) if out_dir is not None else root / "report"
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"md": out / f"{name}.md", "csv": out / f"{name}.csv", "png": out / f"{name}.png"}
-    paths["md"].write_text(markdown(report, root, missing, runs))
+    paths = {"md": out / f"{name}.md", "csv": out / f"{name}.csv", "png": out / f"{name}.png",
+             "findings": out / f"{name}_findings.json"}
+    paths["md"].write_text(markdown(report, root, missing))
     with paths["csv"].open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(report.columns)
         writer.writerows([["" if v is None else v for v in row] for row in report.rows])
     save_figure(report.figure, paths["png"])
+    write_findings(report.findings, name, paths["findings"])
     return paths
 
 

@@ -34,6 +34,10 @@ class Run:
     curves: dict[str, list[float]] | None
 
     @property
+    def seed(self) -> int:
+        return int(self.config["seed"])
+
+    @property
     def dataset(self) -> str:
         return self.choices["data"]
 

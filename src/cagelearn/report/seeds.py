@@ -1,10 +1,11 @@
 """Runs that differ only by seed: mean, sd and a 95 % Student-t interval of a metric.
 
-A sweep over ``seed`` gives, per cell of the grid, several runs whose configs are the same but
-for ``seed``; :func:`group_by_config` finds those cells and :func:`summarize` turns a metric of
-one cell into a :class:`SeedSummary`. Runs of other configurations are never pooled: asking for
-one summary over them is refused naming the keys that differ, and so is a seed that occurs
-twice. Two summaries :func:`resolve` a comparison only when their intervals do not overlap.
+A sweep over ``seed`` gives, per cell of the grid, several runs whose configs (and config-group
+choices) are the same but for ``seed``; :func:`group_by_config` finds those cells and
+:func:`summarize` turns a metric of one cell into a :class:`SeedSummary`. Runs of other
+configurations are never pooled: asking for one summary over them is refused naming the keys
+that differ, and so is a seed that occurs twice. Two summaries :func:`resolve` a comparison only
+when their intervals do not overlap.
 """
 
 from __future__ import annotations
@@ -39,15 +40,23 @@ def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def run_settings(run: Run) -> dict[str, Any]:
+    """The run's flattened config and its config-group choices (``choices.data`` ...): the
+    written config keeps interpolations such as ``${hydra:runtime.choices.data}``, so runs of
+    other choices (PC-general, PC-band) can have the same config."""
+    return {**flatten(run.config), **{f"choices.{k}": v for k, v in run.choices.items()}}
+
+
 def config_key(run: Run) -> tuple[tuple[str, str], ...]:
-    """The run's config less :data:`IGNORED_KEYS`, as a sorted hashable key."""
-    flat = flatten(run.config)
+    """The run's settings less :data:`IGNORED_KEYS`, as a sorted hashable key."""
+    flat = run_settings(run)
     return tuple(sorted((k, repr(v)) for k, v in flat.items() if k not in IGNORED_KEYS))
 
 
 def differing_keys(runs: Sequence[Run]) -> list[str]:
-    """The config keys (less :data:`IGNORED_KEYS`) whose values are not the same in all runs."""
-    flats = [flatten(r.config) for r in runs]
+    """The settings (:func:`run_settings` less :data:`IGNORED_KEYS`) whose values are not the
+    same in all runs."""
+    flats = [run_settings(r) for r in runs]
     keys = set().union(*flats) - IGNORED_KEYS
     return sorted(k for k in keys if len({repr(f.get(k, "<missing>")) for f in flats}) > 1)
 
@@ -73,11 +82,13 @@ class SeedSummary:
     seeds: tuple[int, ...]
     values: tuple[float, ...]
 
-    def text(self, digits: int = 4) -> str:
-        """``mean ± half-width (n=..)``, or the single value for one seed."""
+    def text(self, digits: int = 4, with_n: bool = True) -> str:
+        """``mean ± half-width (n=..)``, or the single value for one seed (``with_n=False``:
+        without the ``(n=..)``)."""
+        n = f" (n={self.n})" if with_n else ""
         if self.n < 2:
-            return f"{self.mean:.{digits}g} (n=1)"
-        return f"{self.mean:.{digits}g} ± {(self.high - self.low) / 2:.2g} (n={self.n})"
+            return f"{self.mean:.{digits}g}{n}"
+        return f"{self.mean:.{digits}g} ± {(self.high - self.low) / 2:.2g}{n}"
 
 
 def t_interval(values: Sequence[float], confidence: float = CONFIDENCE
@@ -137,21 +148,3 @@ def check_seed_list(seeds: Sequence[int]) -> list[int]:
         raise ValueError(f"bad seed list {list(seeds)}: seed(s) {duplicated} repeat")
     return values
 
-
-def seed_table(runs: Sequence[Run], metrics: Sequence[str]) -> list[str]:
-    """Markdown lines of ``metrics`` over seeds, one row per configuration (the keys in which
-    the configurations differ, then ``mean ± half-width of the 95 % interval (n)``); empty if no
-    configuration has more than one seed."""
-    groups = group_by_config(runs)
-    if all(len(g) < 2 for g in groups):
-        return []
-    keys = differing_keys([g[0] for g in groups]) if len(groups) > 1 else []
-    present = [m for m in metrics if all(m in r.metrics for r in runs)]
-    lines = ["| " + " | ".join([*keys, *present]) + " |",
-             "|" + "---|" * (len(keys) + len(present))]
-    for group in groups:
-        flat = flatten(group[0].config)
-        cells = [str(flat.get(k, "")) for k in keys]
-        cells += [summarize(group, m).text() for m in present]
-        lines.append("| " + " | ".join(cells) + " |")
-    return lines

@@ -1,29 +1,98 @@
-"""Per-sweep tables and figures: ours beside the paper's (see :mod:`cagelearn.report.paper`)."""
+"""Per-sweep tables, figures and findings: ours beside the paper's (:mod:`.paper`).
+
+Runs that differ only by seed are one configuration (:func:`.seeds.group_by_config`): tables
+and figures show its mean over seeds with the 95 % Student-t interval, and the findings
+(:mod:`.findings`) compare configurations by those intervals. The CSV keeps one row per run.
+"""
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from cagelearn.report import paper
+from cagelearn.report.findings import Finding, best_of, compare
 from cagelearn.report.runs import ALL_OBJECTS, Run
+from cagelearn.report.seeds import (
+    SeedSummary,
+    differing_keys,
+    group_by_config,
+    summarize,
+    t_interval,
+)
 
 Cell = str | int | float | None
+Group = list[Run]
+"""The runs of one configuration, one per seed."""
+
+MULTIRES_GAIN_FROM = 1000
+"""Fig. 12: multi-res beats single-res for clearance only from about this many objects."""
+
+PAPER_BEST_RATIO = min((mse, ratio) for (arch, ratio), mse in paper.CAGE_RATIO_MSE.items()
+                       if arch == "multires")[1]
+"""Sec. 7.1: the training C_cage fraction of the lowest multires test MSE (10 %)."""
+
+
+def format_cell(value: Cell) -> str:
+    """A table cell: floats to 4 significant digits, None empty."""
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+@dataclass(frozen=True)
+class Column:
+    """A table column: ``metric`` of ``metrics.json`` (summarized over each configuration's
+    seeds), or ``value`` of a run that is the same for all its seeds (a config key, the
+    paper's number)."""
+
+    name: str
+    metric: str | None = None
+    value: Callable[[Run], Cell] | None = None
+
+    def raw(self, run: Run) -> Cell:
+        """The cell of one run (CSV)."""
+        return _metric(run, self.metric) if self.metric else self.value(run)
+
+    def text(self, group: Group) -> str:
+        """The cell of one configuration: ``mean ± half-width`` or its value (Markdown)."""
+        if self.metric is None:
+            return format_cell(self.value(group[0]))
+        summary = _summary(group, self.metric)
+        return "" if summary is None else summary.text(with_n=False)
 
 
 @dataclass(frozen=True)
 class Report:
-    """A sweep's table (``columns`` and ``rows``), its figure and notes on the paper."""
+    """A sweep's tables, figure, findings and notes on the paper.
+
+    Attributes:
+        title: the page title.
+        columns, rows: the CSV, one row per run (``seed`` first).
+        table_columns, table_rows: the Markdown table, one row per configuration (``n``: its
+            seeds; metrics as ``mean ± half-width`` of the 95 % t interval).
+        figure: means over seeds with their intervals beside the paper's numbers.
+        findings: the comparisons the sweep tests, with their verdicts.
+        notes: the paper's findings where it gives no numbers.
+    """
 
     title: str
     columns: list[str]
     rows: list[list[Cell]]
+    table_columns: list[str]
+    table_rows: list[list[str]]
     figure: Figure
+    findings: list[Finding]
     notes: str = ""
 
 
@@ -32,9 +101,61 @@ def _metric(run: Run, key: str) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
 
+def _summary(group: Group, metric: str) -> SeedSummary | None:
+    """``metric`` over the seeds of ``group``; None where a run lacks it (or it is not finite)."""
+    if any(_metric(r, metric) is None for r in group):
+        return None
+    return summarize(group, metric)
+
+
+def _summaries(groups: dict[str, Group], metric: str) -> dict[str, SeedSummary]:
+    """``metric`` of each labelled configuration that has it."""
+    out = {label: _summary(g, metric) for label, g in groups.items()}
+    return {label: s for label, s in out.items() if s is not None}
+
+
+def _ordered(groups: dict[str, Group], labels: Sequence[str]) -> dict[str, Group]:
+    """The ``groups`` of ``labels`` that are present, in that order."""
+    return {label: groups[label] for label in labels if label in groups}
+
+
+def _groups(runs: Sequence[Run], key: Callable[[Run], Any]) -> list[Group]:
+    """The runs by configuration, sorted by ``key`` of their first run, each by seed
+    (``ValueError`` where two configurations have the same ``key``: the tables and findings
+    would mix them)."""
+    groups = sorted((sorted(g, key=lambda r: r.seed) for g in group_by_config(runs)),
+                    key=lambda g: key(g[0]))
+    for one, other in itertools.pairwise(groups):
+        if key(one[0]) == key(other[0]):
+            raise ValueError(f"configurations {one[0].job_dir} and {other[0].job_dir} differ in "
+                             f"{', '.join(differing_keys([one[0], other[0]]))}, not in what the "
+                             "report shows: report them from separate sweep directories")
+    return groups
+
+
+def _report(title: str, groups: Sequence[Group], columns: Sequence[Column], figure: Figure,
+            findings: list[Finding], notes: str = "") -> Report:
+    """The report with both tables of ``columns`` (``n`` before the first metric)."""
+    first = next(i for i, c in enumerate(columns) if c.metric)
+    names = [c.name for c in columns]
+    return Report(
+        title=title,
+        columns=["seed", *names],
+        rows=[[run.seed, *(c.raw(run) for c in columns)] for g in groups for run in g],
+        table_columns=[*names[:first], "n", *names[first:]],
+        table_rows=[[*(c.text(g) for c in columns[:first]), str(len(g)),
+                     *(c.text(g) for c in columns[first:])] for g in groups],
+        figure=figure, findings=findings, notes=notes)
+
+
 def _objects_key(n: int | str) -> float:
     """Sort key (and log-axis position) of a training-object count, ``"all"`` last."""
     return math.inf if n == ALL_OBJECTS else float(n)
+
+
+def _objects(n: int | str) -> str:
+    """``"1 object"``, ``"10 objects"``, ``"all objects"``."""
+    return "1 object" if n == 1 else f"{n} objects"
 
 
 def _interval_keys(runs: Sequence[Run]) -> list[str]:
@@ -43,34 +164,101 @@ def _interval_keys(runs: Sequence[Run]) -> list[str]:
     return sorted(keys, key=lambda k: float(k.removeprefix("test/mse_q").split("-")[0]))
 
 
-def _curves_axis(ax, runs: Sequence[Run], label: Callable[[Run], str], which: str) -> None:
-    for run in runs:
-        if run.curves is not None:
-            ax.plot(run.curves["thresholds"], run.curves[which], label=label(run))
+def _interval_name(key: str) -> str:
+    """``"0–1"`` of ``"test/mse_q0-1"``."""
+    return key.removeprefix("test/mse_q").replace("-", "–")
+
+
+def _over_seeds(groups: Sequence[Group]) -> str:
+    """What a figure's points are: ``"mean ± 95 % t interval over n seeds"``."""
+    ns = sorted({len(g) for g in groups})
+    if ns == [1]:
+        return "one seed, no interval"
+    n = str(ns[0]) if len(ns) == 1 else f"{ns[0]}–{ns[-1]}"
+    return f"mean ± 95 % t interval over {n} seeds"
+
+
+def _errorbar(ax: Axes, x: Sequence[float], values: Sequence[SeedSummary | None],
+              **kwargs: Any) -> None:
+    """Means at ``x`` with their 95 % t intervals as error bars (none for one seed)."""
+    mean = np.array([np.nan if s is None else s.mean for s in values])
+    low = np.array([np.nan if s is None else s.low for s in values])
+    high = np.array([np.nan if s is None else s.high for s in values])
+    ax.errorbar(x, mean, yerr=[mean - low, high - mean], capsize=3, **kwargs)
+
+
+def _curve_band(ax: Axes, group: Group, which: str, label: str) -> None:
+    """The seed-mean curve ``which`` of ``group`` over thresholds, its t interval shaded."""
+    runs = [r for r in group if r.curves is not None]
+    if not runs:
+        return
+    thresholds = runs[0].curves["thresholds"]
+    if any(r.curves["thresholds"] != thresholds for r in runs):
+        raise ValueError(f"{runs[0].job_dir} and its other seeds differ in curve thresholds")
+    values = np.array([r.curves[which] for r in runs])
+    mean, _, low, high = np.array([t_interval(values[:, j]) for j in range(values.shape[1])]).T
+    (line,) = ax.plot(thresholds, mean, label=f"{label} (n={len(runs)})")
+    if len(runs) > 1:
+        ax.fill_between(thresholds, low, high, color=line.get_color(), alpha=0.2)
+
+
+def _curves_axis(ax: Axes, groups: Sequence[Group], label: Callable[[Run], str],
+                 which: str) -> None:
+    for group in groups:
+        _curve_band(ax, group, which, label(group[0]))
     ax.set_xlabel("threshold")
     ax.set_ylabel(which)
     ax.set_ylim(0, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:  # runs without curves draw none
+        ax.legend(fontsize=7)
+
+
+def _percent(ratio: float) -> str:
+    return f"{ratio:.0%}"
+
+
+CAGE_RATIO_CLAIM = "multi-res beats single-res (Sec. 7.1)"
+BEST_RATIO_CLAIM = f"{_percent(PAPER_BEST_RATIO)} C_cage in training is best (Sec. 7.1)"
+
+
+def _cage_ratio_findings(groups: Sequence[Group]) -> list[Finding]:
+    """multires vs singleres at each ratio (MSE, AUROC); the best ratio of each arch (MSE)."""
+    by = {(g[0].arch, g[0].cage_ratio): g for g in groups}
+    findings = []
+    for ratio in sorted({ratio for _, ratio in by}):
+        pair = _ordered({arch: g for (arch, r), g in by.items() if r == ratio},
+                        ("multires", "singleres"))
+        for metric, expected in (("test/mse", "a < b"), ("test/auroc", "a > b")):
+            values = _summaries(pair, metric)
+            if len(values) == 2:
+                findings.append(compare("cage_ratio", CAGE_RATIO_CLAIM,
+                                        f"cage ratio {_percent(ratio)}", metric,
+                                        *values.items(), expected))
+    for arch in sorted({arch for arch, _ in by}):
+        ratios = {_percent(ratio): g for (a, ratio), g in sorted(by.items()) if a == arch}
+        best = best_of("cage_ratio", BEST_RATIO_CLAIM, arch, "test/mse",
+                       _summaries(ratios, "test/mse"), _percent(PAPER_BEST_RATIO), "a < b")
+        if best is not None:
+            findings.append(best)
+    return findings
 
 
 def cage_ratio(runs: Sequence[Run]) -> Report:
     """Sec. 7.1, Fig. 10: test MSE / AUROC / AP by training C_cage fraction and architecture."""
-    runs = sorted(runs, key=lambda r: (r.arch, r.cage_ratio))
-    columns = ["arch", "cage ratio", "test MSE", "paper MSE", "test AUROC", "test AP",
-               "test F1 @0.5", "test acc @0.5"]
-    rows = [
-        [r.arch, r.cage_ratio, _metric(r, "test/mse"),
-         paper.CAGE_RATIO_MSE.get((r.arch, round(r.cage_ratio, 2))),
-         _metric(r, "test/auroc"), _metric(r, "test/ap"), _metric(r, "test/f1"),
-         _metric(r, "test/acc")]
-        for r in runs
-    ]
+    groups = _groups(runs, lambda r: (r.arch, r.cage_ratio))
+    columns = [Column("arch", value=lambda r: r.arch),
+               Column("cage ratio", value=lambda r: r.cage_ratio),
+               Column("test MSE", "test/mse"),
+               Column("paper MSE",
+                      value=lambda r: paper.CAGE_RATIO_MSE.get((r.arch, round(r.cage_ratio, 2)))),
+               Column("test AUROC", "test/auroc"), Column("test AP", "test/ap"),
+               Column("test F1 @0.5", "test/f1"), Column("test acc @0.5", "test/acc")]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    for arch, marker in (("multires", "o"), ("singleres", "s")):
-        mine = [r for r in runs if r.arch == arch]
-        axes[0].plot([r.cage_ratio for r in mine], [_metric(r, "test/mse") for r in mine],
-                     marker=marker, label=f"ours {arch}")
+    for arch, marker, shift in (("multires", "o", -0.002), ("singleres", "s", 0.002)):
+        mine = [g for g in groups if g[0].arch == arch]
+        _errorbar(axes[0], [g[0].cage_ratio + shift for g in mine],
+                  [_summary(g, "test/mse") for g in mine], marker=marker, label=f"ours {arch}")
         ref = sorted((ratio, v) for (a, ratio), v in paper.CAGE_RATIO_MSE.items() if a == arch)
         axes[0].plot(*zip(*ref, strict=True), marker=marker, linestyle="--", color="grey",
                      label=f"paper {arch}")
@@ -79,37 +267,66 @@ def cage_ratio(runs: Sequence[Run]) -> Report:
     axes[0].grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     axes[0].set_title("test MSE (Sec. 7.1)")
-    label = lambda r: f"{r.arch} {r.cage_ratio:.0%}"  # noqa: E731
-    _curves_axis(axes[1], runs, label, "f1")
+    label = lambda r: f"{r.arch} {_percent(r.cage_ratio)}"  # noqa: E731
+    _curves_axis(axes[1], groups, label, "f1")
     axes[1].set_title("F1 over thresholds (Fig. 10)")
-    _curves_axis(axes[2], runs, label, "accuracy")
+    _curves_axis(axes[2], groups, label, "accuracy")
     axes[2].set_title("accuracy over thresholds (Fig. 10)")
-    return Report("CageMaskNN by training C_cage fraction (paper Sec. 7.1, Fig. 10)", columns,
-                  rows, fig)
+    fig.suptitle(f"CageMaskNN by training C_cage fraction: {_over_seeds(groups)}")
+    return _report("CageMaskNN by training C_cage fraction (paper Sec. 7.1, Fig. 10)", groups,
+                   columns, fig, _cage_ratio_findings(groups))
+
+
+MORE_OBJECTS_CLAIM = "more training objects help (Table 1)"
+GENERAL_OVER_BAND_CLAIM = "PC-general slightly outperforms PC-band (Table 1)"
+
+
+def _mask_objects_findings(groups: Sequence[Group]) -> list[Finding]:
+    """Fewest vs most objects per dataset; PC-general vs PC-band per object count (AUROC, AP)."""
+    findings = []
+    datasets = sorted({g[0].dataset for g in groups})
+    for metric in ("test/auroc", "test/ap"):
+        for dataset in datasets:
+            mine = [g for g in groups if g[0].dataset == dataset]
+            ends = {_objects(g[0].n_objects): g for g in (mine[0], mine[-1])}
+            values = _summaries(ends, metric)
+            if len(values) == 2:
+                findings.append(compare("mask_objects", MORE_OBJECTS_CLAIM, dataset, metric,
+                                        *values.items(), "a < b"))
+        counts = sorted({g[0].n_objects for g in groups}, key=_objects_key)
+        for n in counts:
+            pair = {g[0].dataset: g for g in groups if g[0].n_objects == n}
+            values = _summaries(_ordered(pair, ("pc_general", "pc_band")), metric)
+            if len(values) == 2:
+                findings.append(compare("mask_objects", GENERAL_OVER_BAND_CLAIM,
+                                        _objects(n), metric, *values.items(), "a > b"))
+    return findings
 
 
 def mask_objects(runs: Sequence[Run]) -> Report:
     """Sec. 7.2, Table 1, Fig. 11: test AUROC / AP by dataset and training objects."""
-    runs = sorted(runs, key=lambda r: (r.dataset, _objects_key(r.n_objects)))
-    columns = ["dataset", "training objects", "test AUROC", "paper AUC", "test AP", "paper AP",
-               "test F1 @0.5", "test acc @0.5"]
-    rows = []
-    for r in runs:
-        ref = paper.MASK_OBJECTS_AUC_AP.get((r.dataset, r.n_objects), (None, None))
-        rows.append([r.dataset, r.n_objects, _metric(r, "test/auroc"), ref[0],
-                     _metric(r, "test/ap"), ref[1], _metric(r, "test/f1"), _metric(r, "test/acc")])
+    groups = _groups(runs, lambda r: (r.dataset, _objects_key(r.n_objects)))
+
+    def ref(r: Run, k: int) -> float | None:
+        return paper.MASK_OBJECTS_AUC_AP.get((r.dataset, r.n_objects), (None, None))[k]
+
+    columns = [Column("dataset", value=lambda r: r.dataset),
+               Column("training objects", value=lambda r: r.n_objects),
+               Column("test AUROC", "test/auroc"), Column("paper AUC", value=lambda r: ref(r, 0)),
+               Column("test AP", "test/ap"), Column("paper AP", value=lambda r: ref(r, 1)),
+               Column("test F1 @0.5", "test/f1"), Column("test acc @0.5", "test/acc")]
     fig, axes = plt.subplots(1, 4, figsize=(19, 4.2))
-    datasets = sorted({r.dataset for r in runs})
+    datasets = sorted({g[0].dataset for g in groups})
     for dataset in datasets:
-        mine = [r for r in runs if r.dataset == dataset]
+        mine = [g for g in groups if g[0].dataset == dataset]
         ticks = list(range(len(mine)))
         for ax, key, k in ((axes[0], "test/auroc", 0), (axes[1], "test/ap", 1)):
-            ax.plot(ticks, [_metric(r, key) for r in mine], marker="o", label=f"ours {dataset}")
-            ref = [paper.MASK_OBJECTS_AUC_AP.get((dataset, r.n_objects), (None, None))[k]
-                   for r in mine]
-            ax.plot(ticks, [np.nan if v is None else v for v in ref], marker="x",
+            _errorbar(ax, ticks, [_summary(g, key) for g in mine], marker="o",
+                      label=f"ours {dataset}")
+            refs = [ref(g[0], k) for g in mine]
+            ax.plot(ticks, [np.nan if v is None else v for v in refs], marker="x",
                     linestyle="--", label=f"paper {dataset}")
-            ax.set_xticks(ticks, [str(r.n_objects) for r in mine])
+            ax.set_xticks(ticks, [str(g[0].n_objects) for g in mine])
     for ax, name in ((axes[0], "AUROC"), (axes[1], "AP")):
         ax.set_xlabel("training objects (paper's largest: 1000 PC-general, 617 PC-band)")
         ax.set_ylabel(f"test {name}")
@@ -117,44 +334,92 @@ def mask_objects(runs: Sequence[Run]) -> Report:
         ax.legend(fontsize=7)
         ax.set_title(f"{name} (Table 1)")
     for ax, dataset in zip(axes[2:], datasets, strict=False):
-        _curves_axis(ax, [r for r in runs if r.dataset == dataset],
-                     lambda r: f"{r.n_objects} objects", "f1")
+        _curves_axis(ax, [g for g in groups if g[0].dataset == dataset],
+                     lambda r: _objects(r.n_objects), "f1")
         ax.set_title(f"F1 over thresholds, {dataset} (Fig. 11)")
-    return Report("CageMaskNN by training objects and dataset (paper Sec. 7.2, Table 1, Fig. 11)",
-                  columns, rows, fig)
+    fig.suptitle(f"CageMaskNN by training objects: {_over_seeds(groups)}")
+    return _report("CageMaskNN by training objects and dataset (paper Sec. 7.2, Table 1, Fig. 11)",
+                   groups, columns, fig, _mask_objects_findings(groups))
 
 
-def _interval_axis(ax, runs: Sequence[Run], label: Callable[[Run], str]) -> None:
-    keys = _interval_keys(runs)
-    width = 0.8 / max(1, len(runs))
-    for i, run in enumerate(runs):
-        values = [_metric(run, k) for k in keys]
-        ax.bar(np.arange(len(keys)) + i * width, [np.nan if v is None else v for v in values],
-               width, label=label(run))
-    ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2,
-                  [k.removeprefix("test/mse_q").replace("-", "–") for k in keys])
+def _interval_axis(ax: Axes, groups: Sequence[Group], label: Callable[[Run], str]) -> None:
+    """Bars of the mean MSE per Q_cl interval, one colour per configuration, with intervals."""
+    keys = _interval_keys([r for g in groups for r in g])
+    width = 0.8 / max(1, len(groups))
+    for i, group in enumerate(groups):
+        x = np.arange(len(keys)) + i * width
+        values = [_summary(group, k) for k in keys]
+        ax.bar(x, [np.nan if s is None else s.mean for s in values], width,
+               label=f"{label(group[0])} (n={len(group)})")
+        _errorbar(ax, x, values, fmt="none", ecolor="black")
+    ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2, [_interval_name(k) for k in keys])
     ax.set_xlabel("true Q_cl interval (workspace units)")
     ax.set_ylabel("test MSE of Q_cl x 0.1")
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=7)
 
 
+def _clearance_columns(runs: Sequence[Run]) -> list[Column]:
+    intervals = _interval_keys(runs)
+    return [Column("dataset", value=lambda r: r.dataset), Column("arch", value=lambda r: r.arch),
+            Column("training objects", value=lambda r: r.n_objects),
+            Column("test MSE", "test/mse"), Column("test MAE", "test/mae"),
+            *[Column(k.removeprefix("test/"), k) for k in intervals]]
+
+
+def _multires_gain_expected(run: Run) -> bool:
+    """Whether the run trains on ≥ :data:`MULTIRES_GAIN_FROM` objects; of ``"all"`` only the
+    ``paper`` scale's PC-general does (3,048; the paper scale's PC-band has 617, the ``cpu``
+    presets of the other scales 240)."""
+    if run.n_objects == ALL_OBJECTS:
+        return run.config.get("scale_name") == "paper" and run.dataset == "pc_general"
+    return int(run.n_objects) >= MULTIRES_GAIN_FROM
+
+
+GAIN_CLAIM = f"multi-res beats single-res from ~{MULTIRES_GAIN_FROM:,} objects (Fig. 12)"
+NO_GAIN_CLAIM = (f"single-res at least as good below ~{MULTIRES_GAIN_FROM:,} objects (Fig. 12)")
+NO_GAIN_NOTE = ("holds only where single-res is clearly better: overlapping intervals do not "
+                "show equality")
+FEWER_ERRORS_CLAIM = "MSE falls as training objects are added (Fig. 12)"
+
+
+def _clearance_objects_findings(groups: Sequence[Group]) -> list[Finding]:
+    """multires vs singleres per dataset and object count; fewest vs most objects per dataset
+    and arch (test MSE)."""
+    findings = []
+    cells = sorted({(g[0].dataset, g[0].n_objects) for g in groups},
+                   key=lambda c: (c[0], _objects_key(c[1])))
+    for dataset, n in cells:
+        pair = {g[0].arch: g for g in groups if (g[0].dataset, g[0].n_objects) == (dataset, n)}
+        values = _summaries(_ordered(pair, ("multires", "singleres")), "test/mse")
+        if len(values) == 2:
+            gain = _multires_gain_expected(pair["multires"][0])
+            findings.append(compare(
+                "clearance_objects", GAIN_CLAIM if gain else NO_GAIN_CLAIM,
+                f"{dataset}, {_objects(n)}", "test/mse", *values.items(),
+                "a < b" if gain else "a > b", "" if gain else NO_GAIN_NOTE))
+    for dataset, arch in sorted({(g[0].dataset, g[0].arch) for g in groups}):
+        mine = [g for g in groups if (g[0].dataset, g[0].arch) == (dataset, arch)]
+        values = _summaries({_objects(g[0].n_objects): g for g in (mine[0], mine[-1])},
+                            "test/mse")
+        if len(values) == 2:
+            findings.append(compare("clearance_objects", FEWER_ERRORS_CLAIM,
+                                    f"{dataset}, {arch}", "test/mse", *values.items(), "a > b"))
+    return findings
+
+
 def clearance_objects(runs: Sequence[Run]) -> Report:
     """Sec. 7.3, Fig. 12: CageClearanceNN test MSE by dataset, architecture and objects."""
-    runs = sorted(runs, key=lambda r: (r.dataset, r.arch, _objects_key(r.n_objects)))
-    intervals = _interval_keys(runs)
-    columns = ["dataset", "arch", "training objects", "test MSE", "test MAE",
-               *[k.removeprefix("test/") for k in intervals]]
-    rows = [[r.dataset, r.arch, r.n_objects, _metric(r, "test/mse"), _metric(r, "test/mae"),
-             *[_metric(r, k) for k in intervals]] for r in runs]
-    datasets = sorted({r.dataset for r in runs})
+    groups = _groups(runs, lambda r: (r.dataset, r.arch, _objects_key(r.n_objects)))
+    datasets = sorted({g[0].dataset for g in groups})
     fig, axes = plt.subplots(1, 2 * len(datasets), figsize=(9 * len(datasets), 4.2))
     for ax, dataset in zip(axes[::2], datasets, strict=True):
-        for arch in sorted({r.arch for r in runs}):
-            mine = [r for r in runs if r.dataset == dataset and r.arch == arch]
+        for arch in sorted({g[0].arch for g in groups}):
+            mine = [g for g in groups if (g[0].dataset, g[0].arch) == (dataset, arch)]
             ticks = list(range(len(mine)))
-            ax.plot(ticks, [_metric(r, "test/mse") for r in mine], marker="o", label=arch)
-            ax.set_xticks(ticks, [str(r.n_objects) for r in mine])
+            _errorbar(ax, ticks, [_summary(g, "test/mse") for g in mine], marker="o",
+                      label=arch)
+            ax.set_xticks(ticks, [str(g[0].n_objects) for g in mine])
         ax.set_xlabel("training objects")
         ax.set_ylabel("test MSE of Q_cl x 0.1")
         ax.set_yscale("log")
@@ -162,25 +427,47 @@ def clearance_objects(runs: Sequence[Run]) -> Report:
         ax.legend(fontsize=7)
         ax.set_title(f"CageClearanceNN, {dataset} (Fig. 12)")
     for ax, dataset in zip(axes[1::2], datasets, strict=True):
-        _interval_axis(ax, [r for r in runs if r.dataset == dataset and r.arch == "multires"],
-                       lambda r: f"multires, {r.n_objects} objects")
+        _interval_axis(ax, [g for g in groups
+                            if g[0].dataset == dataset and g[0].arch == "multires"],
+                       lambda r: f"multires, {_objects(r.n_objects)}")
         ax.set_title(f"MSE per Q_cl interval, {dataset} (Fig. 13 left)")
-    return Report("CageClearanceNN by training objects, architecture and dataset (paper Sec. 7.3, "
-                  "Fig. 12)", columns, rows, fig, paper.CLEARANCE_OBJECTS_FINDINGS)
+    fig.suptitle(f"CageClearanceNN by training objects: {_over_seeds(groups)}")
+    return _report("CageClearanceNN by training objects, architecture and dataset (paper Sec. "
+                   "7.3, Fig. 12)", groups, _clearance_columns(runs), fig,
+                   _clearance_objects_findings(groups), paper.CLEARANCE_OBJECTS_FINDINGS)
+
+
+LOW_QCL_CLAIM = "low Q_cl has the largest error (Fig. 13 right)"
+
+
+def _clearance_intervals_findings(groups: Sequence[Group]) -> list[Finding]:
+    """Per configuration: the MSE in the lowest Q_cl interval above that in every other."""
+    findings = []
+    for group in groups:
+        keys = _interval_keys(group)
+        values = {f"Q_cl {_interval_name(k)}": s for k in keys
+                  if (s := _summary(group, k)) is not None}
+        if keys:
+            run = group[0]
+            best = best_of("clearance_intervals", LOW_QCL_CLAIM,
+                           f"{run.dataset}, {run.arch}, {_objects(run.n_objects)}",
+                           "test/mse per Q_cl interval", values,
+                           f"Q_cl {_interval_name(keys[0])}", "a > b")
+            if best is not None:
+                findings.append(best)
+    return findings
 
 
 def clearance_intervals(runs: Sequence[Run]) -> Report:
     """Sec. 7.4, Fig. 13: the final CageClearanceNN's test MSE per Q_cl interval."""
-    intervals = _interval_keys(runs)
-    columns = ["dataset", "arch", "training objects", "test MSE", "test MAE",
-               *[k.removeprefix("test/") for k in intervals]]
-    rows = [[r.dataset, r.arch, r.n_objects, _metric(r, "test/mse"), _metric(r, "test/mae"),
-             *[_metric(r, k) for k in intervals]] for r in runs]
+    groups = _groups(runs, lambda r: (r.dataset, r.arch, _objects_key(r.n_objects)))
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    _interval_axis(ax, list(runs), lambda r: f"{r.dataset} {r.arch}, {r.n_objects} objects")
-    ax.set_title("final CageClearanceNN: MSE per Q_cl interval (Fig. 13 right)")
-    return Report("CageClearanceNN error per Q_cl interval (paper Sec. 7.4, Fig. 13)", columns,
-                  rows, fig, paper.CLEARANCE_INTERVALS_FINDINGS)
+    _interval_axis(ax, groups, lambda r: f"{r.dataset} {r.arch}, {_objects(r.n_objects)}")
+    ax.set_title(f"final CageClearanceNN: MSE per Q_cl interval (Fig. 13 right)\n"
+                 f"{_over_seeds(groups)}")
+    return _report("CageClearanceNN error per Q_cl interval (paper Sec. 7.4, Fig. 13)", groups,
+                   _clearance_columns(runs), fig, _clearance_intervals_findings(groups),
+                   paper.CLEARANCE_INTERVALS_FINDINGS)
 
 
 SWEEPS: dict[str, Callable[[Sequence[Run]], Report]] = {

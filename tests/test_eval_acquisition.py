@@ -69,8 +69,41 @@ def test_table2_with_every_metric_reranking_and_the_planner(tmp_path, tiny_check
     assert "| rerank_retrieval | — | — |" in markdown and "| planner | — | — |" in markdown
     assert "median Q_cl in C_cage top 1" in markdown
     csv_lines = (tmp_path / "acquisition_table2.csv").read_text().splitlines()
-    assert csv_lines[0].startswith("method,cf_top1") and len(csv_lines) == 8
+    assert csv_lines[0].startswith("method,cf_top1,cf_top1_low,cf_top1_high")
+    assert len(csv_lines) == 8
     assert (tmp_path / "acquisition_fig18.png").stat().st_size > 10_000
+    check_intervals(results, markdown, tmp_path)
+
+
+def check_intervals(results: dict, markdown: str, out: Path) -> None:
+    """Table 2's bootstrap intervals and paired differences in results.json and the tables."""
+    boot = results["bootstrap"]
+    assert boot["n_resamples"] == 2000 and boot["confidence"] == 0.95
+    assert boot["seed"][0] == 0 and boot["n_queries"] == 2
+    table, intervals = results["table2"], results["table2_intervals"]
+    assert set(intervals) == set(table)
+    for name, by_key in intervals.items():
+        assert "qcl_cage_top1_median" not in by_key
+        for key, iv in by_key.items():
+            if iv["value"] is None:  # e.g. collision-free columns of re-ranking and the planner
+                assert np.isnan(table[name][key]) and iv["low"] is None
+                continue
+            assert iv["value"] == table[name][key]
+            assert iv["low"] <= iv["value"] <= iv["high"] or iv["undefined"] > 0
+    cage = intervals["planner"]["cage_top1"]
+    assert cage == {"value": 100.0, "low": 100.0, "high": 100.0, "undefined": 0}
+    assert "100.0 [100.0, 100.0]" in markdown and "percentile bootstrap" in markdown
+    pairs = results["table2_paired"]
+    assert len(pairs) == 21 * 2 and {p["column"] for p in pairs} == {"cage_top1", "qcl_top1"}
+    first = pairs[0]
+    assert (first["a"], first["b"], first["column"]) == ("vae", "hausdorff", "cage_top1")
+    assert first["difference"] == table["vae"]["cage_top1"] - table["hausdorff"]["cage_top1"]
+    rerank = next(p for p in pairs if p["a"] == "rerank_retrieval" and p["b"] == "planner"
+                  and p["column"] == "cage_top1")
+    assert rerank["text"].endswith("resolved") and isinstance(rerank["resolved"], bool)
+    paired_md = (out / "acquisition_table2_paired.md").read_text()
+    assert "| vae − hausdorff |" in paired_md and first["text"] in paired_md
+    assert "acquisition_table2_paired.md" in results["files"]
 
 
 def test_photo_proposals_by_retrieval(tmp_path, tiny_checkpoints):
@@ -195,5 +228,22 @@ def test_one_metric_without_reranking(tmp_path):
     run = eval_py(tmp_path, "task.n_queries=1", "task.n_rotations=12", "task.metrics=[hausdorff]",
                   "task.rerank=[]", SMALL_BUDGET)
     assert run.returncode == 0, run.stderr[-3000:]
-    table = json.loads((tmp_path / "results.json").read_text())["table2"]
+    results = json.loads((tmp_path / "results.json").read_text())
+    table = results["table2"]
     assert set(table) == {"hausdorff", "planner"} and table["hausdorff"]["n_queries"] == 1
+    for by_key in results["table2_intervals"].values():  # one query: every resample is it
+        assert all(iv["low"] == iv["high"] == iv["value"] for iv in by_key.values()
+                   if iv["value"] is not None)
+    assert [(p["a"], p["b"]) for p in results["table2_paired"]] == [("hausdorff", "planner")] * 2
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("task.compare=[qcl_cage_top1_median]", "compare must list columns"),
+    ("task.n_resamples=0", "n_resamples"),
+    ("task.confidence=1.5", "confidence"),
+])
+def test_bad_bootstrap_settings_exit_one(tmp_path, override, message):
+    run = eval_py(tmp_path, "task.n_queries=1", "task.rerank=[]", override)
+    assert run.returncode == 1
+    assert message in run.stdout + run.stderr
+    assert not (tmp_path / "results.json").exists()

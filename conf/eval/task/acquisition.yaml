@@ -44,3 +44,8 @@ robustness_poses: 8          # perturbed object poses per proposal (±1 unit per
 tool_kinds: null             # names among the dataset's kinds; null: all of them
 n_tools: [3, 4]
 time_limit_s: null           # optional wall-clock cap per object (the result says if it hit)
+# Table 2's intervals (docs/acquisition.md): percentile bootstrap over the novel queries,
+# seeded by [seed, BOOTSTRAP_STREAM]; paired differences of every two rows in `compare`.
+n_resamples: 2000
+confidence: 0.95
+compare: [cage_top1, qcl_top1]   # columns of Table 2 (scoring.RATIO_COLUMNS); []: none

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from cagelearn.acquisition.bootstrap import ratio
 from cagelearn.acquisition.known import Cages, KnownSet
 from cagelearn.acquisition.retrieval import Retrieval
 from cagelearn.acquisition.transfer import CageOutcome, collision_free, judge, transfer
@@ -80,8 +81,39 @@ def score_ranked(query_disks: ArrayLike, known: KnownSet, cages: Cages,
                        top1=outcome.take(slice(0, 1)), top25=outcome, cages=top)
 
 
-def _mean(values: np.ndarray) -> float:
-    return float(np.mean(values)) if values.size else float("nan")
+RATIO_COLUMNS: tuple[str, ...] = (
+    "cf_top1", "cf_top5", "cage_top1", "qcl_top1", "cage_top25", "qcl_top25", "qcl_cage_top1",
+    "qcl_cage_top25",
+)
+"""Table 2's columns that are ratios of per-query sums (:func:`per_query`); the bootstrap
+gives each an interval."""
+
+
+def per_query(scores: Sequence[QueryScores]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each column of :data:`RATIO_COLUMNS` as ``(numerator, denominator)``, ``(n_queries,)``
+    float arrays whose sums' ratio is the column (percentages: numerators times 100).
+
+    ``cf_top1``, ``cf_top5``: the query's fraction (denominator 1; NaN for re-ranked scores);
+    ``cage_*``: its cages in C_cage over its cages judged; ``qcl_*``: the sum of Q_cl over its
+    collision-free cages with a Q_cl, over their count; ``qcl_cage_*``: the sum over its cages
+    in C_cage, over their count. A cage not proposed (planner padding) is not in C_cage and has
+    no Q_cl."""
+    ones = np.ones(len(scores))
+    out = {key: (100 * np.array([getattr(s, key) for s in scores], dtype=np.float64), ones)
+           for key in ("cf_top1", "cf_top5")}
+    for name in ("top1", "top25"):
+        outcomes = [getattr(s, name) for s in scores]
+        in_cage = [o.in_cage for o in outcomes]
+        measured = [~o.collision & np.isfinite(o.q_cl) for o in outcomes]  # NaN: none proposed
+        out[f"cage_{name}"] = (100 * np.array([c.sum() for c in in_cage], dtype=np.float64),
+                               np.array([len(o) for o in outcomes], dtype=np.float64))
+        out[f"qcl_{name}"] = (
+            np.array([o.q_cl[m].sum() for o, m in zip(outcomes, measured, strict=True)]),
+            np.array([m.sum() for m in measured], dtype=np.float64))
+        out[f"qcl_cage_{name}"] = (
+            np.array([o.q_cl[c].sum() for o, c in zip(outcomes, in_cage, strict=True)]),
+            np.array([c.sum() for c in in_cage], dtype=np.float64))
+    return out
 
 
 def summarize(scores: Sequence[QueryScores]) -> dict[str, float]:
@@ -89,22 +121,11 @@ def summarize(scores: Sequence[QueryScores]) -> dict[str, float]:
     (percentages; the in-C_cage ones over all top-1 / top-25 cages), ``qcl_top1``,
     ``qcl_top25`` (mean Q_cl of the collision-free ones, the paper's reading), ``qcl_cage_top1``,
     ``qcl_cage_top25`` (mean Q_cl of those in C_cage), ``qcl_cage_top1_median`` and
-    ``n_queries``. A query with no cage proposed counts as not in C_cage and has no Q_cl."""
+    ``n_queries``; the ratio columns from :func:`per_query`. A query with no cage proposed
+    counts as not in C_cage and has no Q_cl."""
     if not scores:
         raise ValueError("summarize needs at least one query's scores")
-    row: dict[str, float] = {
-        "cf_top1": 100 * float(np.mean([s.cf_top1 for s in scores])),
-        "cf_top5": 100 * float(np.mean([s.cf_top5 for s in scores])),
-    }  # NaN for re-ranked scores
-    for name in ("top1", "top25"):
-        outcomes = [getattr(s, name) for s in scores]
-        in_cage = np.concatenate([o.in_cage for o in outcomes])
-        free = ~np.concatenate([o.collision for o in outcomes])
-        q_cl = np.concatenate([o.q_cl for o in outcomes])
-        measured = free & np.isfinite(q_cl)  # NaN: no cage was proposed
-        row[f"cage_{name}"] = 100 * _mean(in_cage.astype(float))
-        row[f"qcl_{name}"] = _mean(q_cl[measured])
-        row[f"qcl_cage_{name}"] = _mean(q_cl[in_cage])
+    row: dict[str, float] = {key: ratio(num, den) for key, (num, den) in per_query(scores).items()}
     caged_top1 = np.concatenate([s.top1.q_cl[s.top1.in_cage] for s in scores])
     row["qcl_cage_top1_median"] = float(np.median(caged_top1)) if caged_top1.size else float("nan")
     row["n_queries"] = len(scores)

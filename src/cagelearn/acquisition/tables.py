@@ -1,4 +1,5 @@
-"""Tables 2 and 3 as Markdown and CSV."""
+"""Tables 2 and 3 as Markdown and CSV; Table 2 with bootstrap intervals and paired
+differences (:mod:`cagelearn.acquisition.bootstrap`)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import csv
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+
+from cagelearn.acquisition.bootstrap import Interval, Paired
 
 TABLE2_COLUMNS: tuple[tuple[str, str], ...] = (
     ("cf_top1", "collision-free top 1 (%)"),
@@ -26,10 +29,15 @@ TABLE3_COLUMNS: tuple[tuple[str, str], ...] = (
 """Table 3's columns per metric (the top-1 numbers of Table 2)."""
 
 
+def column_digits(key: str) -> int:
+    """Decimals of a column: 2 for Q_cl (units), 1 for percentages."""
+    return 2 if "qcl" in key else 1
+
+
 def _cell(value: float, key: str) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "—"
-    return f"{value:.1f}" if "qcl" not in key else f"{value:.2f}"
+    return f"{value:.{column_digits(key)}f}"
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -39,15 +47,78 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_table2(rows: Mapping[str, Mapping[str, float]], stem: Path) -> list[Path]:
-    """Table 2 (one row per method) to ``stem.md`` and ``stem.csv``; returns the paths."""
+def write_table2(rows: Mapping[str, Mapping[str, float]], stem: Path,
+                 intervals: Mapping[str, Mapping[str, Interval]] | None = None, note: str = ""
+                 ) -> list[Path]:
+    """Table 2 (one row per method) to ``stem.md`` and ``stem.csv``; returns the paths. With
+    ``intervals[row][column]``, those cells read ``value [low, high]`` and the CSV gains
+    ``{column}_low``, ``{column}_high`` after each such column; ``note`` follows the Markdown
+    table."""
+    intervals = intervals or {}
+    ranged = [key for key, _ in TABLE2_COLUMNS
+              if any(key in by_key for by_key in intervals.values())]
+
+    def cell(name: str, key: str) -> str:
+        iv = intervals.get(name, {}).get(key)
+        if iv is None:
+            return _cell(rows[name].get(key), key)
+        return iv.text(column_digits(key)) + _partial(iv)
+
     header = ["method", *(title for _, title in TABLE2_COLUMNS), "queries"]
-    cells = [[name, *(_cell(row.get(key), key) for key, _ in TABLE2_COLUMNS),
-              str(row["n_queries"])]
+    cells = [[name, *(cell(name, key) for key, _ in TABLE2_COLUMNS), str(row["n_queries"])]
              for name, row in rows.items()]
-    keys = ["method", *(key for key, _ in TABLE2_COLUMNS), "n_queries"]
-    values = [[name, *(row.get(k, float("nan")) for k in keys[1:])] for name, row in rows.items()]
-    return _write(stem, markdown_table(header, cells), keys, values)
+    keys, values = ["method"], [[name] for name in rows]
+    for key, _ in TABLE2_COLUMNS:
+        keys.append(key)
+        for name, line in zip(rows, values, strict=True):
+            line.append(rows[name].get(key, float("nan")))
+        if key in ranged:
+            keys += [f"{key}_low", f"{key}_high"]
+            for name, line in zip(rows, values, strict=True):
+                iv = intervals.get(name, {}).get(key)
+                line += [float("nan"), float("nan")] if iv is None else [iv.low, iv.high]
+    keys.append("n_queries")
+    for name, line in zip(rows, values, strict=True):
+        line.append(rows[name]["n_queries"])
+    if any(_partial(iv) for by_key in intervals.values() for iv in by_key.values()):
+        note = f"{note} {PARTIAL_NOTE}".strip()
+    return _write(stem, markdown_table(header, cells) + _note(note), keys, values)
+
+
+def write_paired(pairs: Sequence[Paired], stem: Path, note: str = "") -> list[Path]:
+    """Paired differences ``a − b`` (one line per pair of rows, one column per compared Table 2
+    column, cells ``+d [low, high], resolved|unresolved``) to ``stem.md`` (``note`` after the
+    table) and ``stem.csv`` (one line per pair and column)."""
+    titles = dict(TABLE2_COLUMNS)
+    columns = list(dict.fromkeys(p.column for p in pairs))
+    by_pair: dict[tuple[str, str], dict[str, Paired]] = {}
+    for p in pairs:
+        by_pair.setdefault((p.a, p.b), {})[p.column] = p
+    header = ["a − b", *(f"Δ {titles.get(c, c)}" for c in columns)]
+    cells = [[f"{a} − {b}", *(by[c].text(column_digits(c), _partial(by[c].difference))
+                              if c in by else "—" for c in columns)]
+             for (a, b), by in by_pair.items()]
+    keys = ["a", "b", "column", "difference", "low", "high", "undefined", "resolved"]
+    values = [[p.a, p.b, p.column, p.difference.value, p.difference.low, p.difference.high,
+               p.difference.undefined, p.difference.resolved] for p in pairs]
+    if any(_partial(p.difference) for p in pairs):
+        note = f"{note} {PARTIAL_NOTE}".strip()
+    return _write(stem, markdown_table(header, cells) + _note(note), keys, values)
+
+
+PARTIAL_MARK = "†"
+"""Marks a cell whose interval left out some resamples (their statistic was undefined)."""
+
+PARTIAL_NOTE = (f"{PARTIAL_MARK}: some resamples had no value (none of their queries counts "
+                "towards the cell) and are left out; `undefined` in results.json counts them.")
+
+
+def _partial(iv: Interval) -> str:
+    return PARTIAL_MARK if 0 < iv.undefined < iv.n_resamples and math.isfinite(iv.value) else ""
+
+
+def _note(text: str) -> str:
+    return f"\n{text}\n" if text else ""
 
 
 def write_table3(rows: Mapping[str, Mapping[str, Mapping[str, float]]], stem: Path

@@ -11,6 +11,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from cagelearn.acquisition.bootstrap import (
+    BOOTSTRAP_STREAM,
+    CONFIDENCE,
+    DEFAULT_RESAMPLES,
+    paired_table,
+    resample_indices,
+    table_intervals,
+)
 from cagelearn.acquisition.figures import Fig18Row, fig18, verdict
 from cagelearn.acquisition.known import Cages, KnownSet, known_set
 from cagelearn.acquisition.queries import QueryObject, novel_queries
@@ -24,13 +32,15 @@ from cagelearn.acquisition.retrieval import (
     random_retrieval,
 )
 from cagelearn.acquisition.scoring import (
+    RATIO_COLUMNS,
     QueryScores,
     acquired_cages,
+    per_query,
     score_ranked,
     score_retrieval,
     summarize,
 )
-from cagelearn.acquisition.tables import write_table2
+from cagelearn.acquisition.tables import column_digits, write_paired, write_table2
 from cagelearn.acquisition.transfer import CageOutcome, collision_free, judge, tool_disk_list
 from cagelearn.acquisition.views import DEFAULT_ROTATIONS, QueryViews, query_views
 from cagelearn.checkpoints import load_encoder
@@ -141,6 +151,10 @@ class AcquisitionTask:
         tool_kinds: names of the tool kinds the planner may use (default: the dataset's).
         n_tools: the numbers of tools a planned cage may have.
         time_limit_s: the planner's optional wall-clock cap per object.
+        n_resamples: bootstrap resamples of the novel queries for Table 2's intervals.
+        confidence: the intervals' level (percentile bootstrap).
+        compare: Table 2's columns whose paired differences between every two rows are
+            bootstrapped (``acquisition_table2_paired``); empty: none.
     """
 
     def __init__(
@@ -173,6 +187,9 @@ class AcquisitionTask:
         tool_kinds: Sequence[str] | None = None,
         n_tools: Sequence[int] = (3, 4),
         time_limit_s: float | None = None,
+        n_resamples: int = DEFAULT_RESAMPLES,
+        confidence: float = CONFIDENCE,
+        compare: Sequence[str] = ("cage_top1", "qcl_top1"),
     ) -> None:
         for name, value in (("rerank_metric", rerank_metric), ("photo_metric", photo_metric)):
             if value not in METRICS[:3]:
@@ -217,6 +234,16 @@ class AcquisitionTask:
                                 "robustness_poses": robustness_poses, "n_tools": tuple(n_tools),
                                 "time_limit_s": time_limit_s}
         self.tool_kinds = None if tool_kinds is None else list(tool_kinds)
+        if not (isinstance(n_resamples, int) and n_resamples >= 1):
+            raise ValueError(f"n_resamples must be an integer >= 1, got {n_resamples!r}")
+        if not 0 < confidence < 1:
+            raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+        bad = [c for c in compare if c not in RATIO_COLUMNS]
+        if bad:
+            raise ValueError(f"compare must list columns among {RATIO_COLUMNS}, got {bad}")
+        self.n_resamples = n_resamples
+        self.confidence = float(confidence)
+        self.compare = list(compare)
 
     def _kinds(self, known: KnownSet) -> tuple[ToolKind, ...]:
         """The planner's tool kinds: ``tool_kinds`` by name among the dataset's."""
@@ -292,12 +319,13 @@ class AcquisitionTask:
                                          found[row] if row in found else found[self.rerank_metric],
                                          scores[row][-1]) for row in rows]
         table = {row: summarize(scores[row]) for row in rows}
-        files = write_table2(table, context.out_dir / "acquisition_table2")
+        result, files = self._bootstrap(table, scores, context)
         files.append(save_figure(fig18(figure_rows, known, self.top_objects),
                                  context.out_dir / "acquisition_fig18.png"))
         log.info("Table 2 (%d queries, %d known objects):\n%s", len(queries), len(known),
                  files[0].read_text())
-        result: dict[str, Any] = {}
+        if result["table2_paired"]:  # files: Table 2's md, csv, then the paired md, csv
+            log.info("Table 2, paired differences:\n%s", files[2].read_text())
         if self.planner:
             result["planner_vs"] = planner_vs(scores, PLANNER_ROW)
             result["planner_seconds_median"] = float(np.median(plan_seconds))
@@ -310,6 +338,37 @@ class AcquisitionTask:
             "queries": [q.id for q in queries],
             "files": [str(f.relative_to(context.out_dir)) for f in files],
         }
+
+    def _bootstrap(self, table: dict[str, dict[str, float]],
+                   scores: dict[str, list[QueryScores]], context: EvalContext
+                   ) -> tuple[dict[str, Any], list[Path]]:
+        """Table 2 with bootstrap intervals over the queries and the paired differences of
+        ``compare`` (docs/acquisition.md), written beside it; their ``results.json`` entries
+        and the files (Table 2's Markdown first)."""
+        per = {row: per_query(row_scores) for row, row_scores in scores.items()}
+        n = len(next(iter(scores.values())))
+        seed = [context.seed, BOOTSTRAP_STREAM]
+        indices = resample_indices(n, seed, self.n_resamples)
+        intervals = table_intervals(per, indices, self.confidence)
+        pairs = paired_table(per, self.compare, indices, self.confidence)
+        level = f"{100 * self.confidence:g} %"
+        note = (f"Cells: value [low, high], the {level} percentile bootstrap interval over the "
+                f"{n} novel queries ({self.n_resamples} resamples, seed {seed}).")
+        files = write_table2(table, context.out_dir / "acquisition_table2", intervals, note)
+        if pairs:
+            files += write_paired(pairs, context.out_dir / "acquisition_table2_paired", note=(
+                f"Cells: a − b [low, high], the {level} paired percentile bootstrap interval "
+                f"over the {n} novel queries (both rows on the same resamples); resolved: the "
+                "interval excludes 0."))
+        result = {
+            "bootstrap": {"unit": "novel query", "method": "percentile",
+                          "n_resamples": self.n_resamples, "confidence": self.confidence,
+                          "seed": seed, "n_queries": n},
+            "table2_intervals": {row: {key: iv.as_dict() for key, iv in by_key.items()}
+                                 for row, by_key in intervals.items()},
+            "table2_paired": [p.as_dict(column_digits(p.column)) for p in pairs],
+        }
+        return result, files
 
     def _query(self, context: EvalContext, store: DatasetStore, known: KnownSet
                ) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-# python eval.py task=placement|trajectory|escape|timing|acquisition|noise [key=value ...]
+# python eval.py task=placement|trajectory|escape|escape_check|timing|acquisition|noise [key=value ...]
 # See docs/evaluation.md. Each task writes figures and results.json into its run directory.
 defaults:
   - _self_

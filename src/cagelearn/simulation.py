@@ -8,8 +8,23 @@ workspace units) and move by it at constant velocity over the next ``alpha`` sec
 push the object and drag it by friction. By default all tools take the same step (the paper's
 one random walk ``X_n`` of the tools: the formation shakes rigidly and the object escapes
 through its gates); ``independent=True`` gives every tool its own walk (the formation
-deforms). The object has escaped once its centre of mass lies outside the convex hull of all
-tool disk centres; the simulation stops at ``t_max``.
+deforms). The simulation stops at ``t_max``.
+
+Escape tests (``ShakeParams.escape_test``, :data:`ESCAPE_TESTS`):
+
+* ``"hull"`` (the default, used by ``task=escape``): the object's centre of mass lies outside
+  the convex hull of all tool disk centres. A non-convex object (a claw, a hook) can pass this
+  while it is still caged, its centre of mass beside a tool it wraps.
+* ``"separated"``: the escape region of the rrt labeller (Alg. 1, ``cagelearn.caging.rrt``)
+  with the object's centre of mass as its reference point: its distance from the centroid ``c``
+  of the tool disk centres exceeds ``max_j(|q_j - c| + rho_j) + reach``, ``reach`` the largest
+  ``|p_i - cog| + r_i`` of the object's disks. The object's bounding circle then lies outside
+  the tools' bounding circle: no object disk touches a tool or lies inside their hull. It
+  implies "hull", so it fires at the same time or later.
+
+:func:`shake_trial` runs one trial and records when every test fired, the deepest overlap of an
+object disk and a tool disk (physics penetration, e.g. tunnelling through a tool) and, if asked,
+the scene at the start, at each escape and at the deepest overlap.
 
 Deterministic: the steps come from the generator passed in, and pymunk (Chipmunk 2D) gives the
 same trajectory for the same operations.
@@ -20,7 +35,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
@@ -33,6 +48,10 @@ RANDOM_STEPS: NDArray[np.float64] = np.array(
     [(1, 0), (0, 1), (1, 1), (-1, 0), (0, -1), (-1, -1)], dtype=np.float64
 )
 """The random walk's steps (paper Sec. 8.3.1), drawn with equal probability."""
+
+ESCAPE_TESTS: tuple[str, ...] = ("hull", "separated")
+"""The escape tests (module docstring): centre of mass outside the tools' hull; object clear of
+the tools' bounding circle (the rrt labeller's escape region)."""
 
 
 @dataclass(frozen=True)
@@ -48,6 +67,8 @@ class ShakeParams:
         friction: Coulomb friction coefficient of object and tools (pymunk multiplies them).
         density: object mass per unit area.
         independent: every tool draws its own step (default: one step for all tools).
+        escape_test: when the object has escaped, one of :data:`ESCAPE_TESTS` (module
+            docstring): ``"hull"`` (default) or the stricter ``"separated"``.
     """
 
     alpha: float = 0.05
@@ -58,8 +79,12 @@ class ShakeParams:
     friction: float = 0.6
     density: float = 1.0
     independent: bool = False
+    escape_test: str = "hull"
 
     def __post_init__(self) -> None:
+        if self.escape_test not in ESCAPE_TESTS:
+            raise ValueError(f"ShakeParams.escape_test must be one of {ESCAPE_TESTS}, "
+                             f"got {self.escape_test!r}")
         for name in ("alpha", "step", "t_max", "density"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -140,31 +165,194 @@ def _tool_body(disks: Disks, params: ShakeParams) -> tuple[pymunk.Body, list[pym
     return body, shapes
 
 
-def escape_time(
+def penetration(object_disks: Disks, tool_disks: Disks) -> tuple[float, float]:
+    """The deepest overlap of an object disk and a tool disk (``(N, 3)``, ``(M, 3)``): its depth
+    ``max(0, r_i + rho_j - |p_i - q_j|)`` in workspace units, and the largest depth relative to
+    the smaller radius of its pair (1: the smaller disk's centre reached the other's rim; 2: it
+    went all the way in). 0 and 0 when no disks overlap."""
+    gap = np.hypot(object_disks[:, None, 0] - tool_disks[None, :, 0],
+                   object_disks[:, None, 1] - tool_disks[None, :, 1])
+    overlap = object_disks[:, None, 2] + tool_disks[None, :, 2] - gap
+    smaller = np.minimum(object_disks[:, None, 2], tool_disks[None, :, 2])
+    return max(0.0, float(overlap.max())), max(0.0, float((overlap / smaller).max()))
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """The simulated scene at one moment.
+
+    Attributes:
+        t: seconds since the start.
+        object_disks: ``(N, 3)`` object disks, world coordinates.
+        tool_disks: one ``(n_k, 3)`` disk array per tool, world coordinates.
+        offset: ``(2,)`` how far the tools have moved since the start (their mean
+            displacement), workspace units: subtract it to see the scene in the tools' frame.
+    """
+
+    t: float
+    object_disks: Disks
+    tool_disks: list[Disks]
+    offset: NDArray[np.float64]
+
+    def in_tools_frame(self) -> tuple[Disks, Disks]:
+        """Object disks ``(N, 3)`` and all tool disks ``(M, 3)`` shifted by ``-offset``."""
+        shift = np.array([*self.offset, 0.0])
+        return self.object_disks - shift, np.concatenate(self.tool_disks) - shift
+
+
+@dataclass(frozen=True, eq=False)
+class TrialRecord:
+    """One shaking trial (:func:`shake_trial`).
+
+    Attributes:
+        escape_s: per escape test asked for, seconds until it first fired (``t_max`` if never).
+        penetration: per test, the deepest object-tool disk overlap (units, :func:`penetration`)
+            from the start until the test fired (or ``t_max``); NaN if not measured.
+        relative_penetration: the same, relative to the smaller radius of the pair.
+        scenes: with ``snapshots``: ``"start"``, each test that fired, ``"deepest"`` (the
+            deepest overlap over the whole trial), else empty.
+        path: with ``snapshots``: ``(T, 3)`` rows ``(t, x, y)``: the object's centre of mass
+            (tools' frame) at the start and after every physics step, else None.
+    """
+
+    escape_s: dict[str, float]
+    penetration: dict[str, float]
+    relative_penetration: dict[str, float]
+    scenes: dict[str, Scene] = field(default_factory=dict)
+    path: NDArray[np.float64] | None = None
+
+
+class _Monitor:
+    """Watches a running trial after every physics step: escape tests, overlap, snapshots."""
+
+    def __init__(
+        self, obj: Disks, tool_disks: list[Disks], body: pymunk.Body, tools: list[pymunk.Body],
+        tests: Sequence[str], measure: bool, snapshots: bool,
+    ) -> None:
+        self.obj, self.tool_disks, self.body, self.tools = obj, tool_disks, body, tools
+        self.tests, self.snapshots = list(tests), snapshots
+        self.measure = measure or snapshots
+        self.cog = body.center_of_gravity
+        self.corners = [(hull_vertices(d[:, :2]) - np.array(b.position)).tolist()
+                        for d, b in zip(tool_disks, tools, strict=True)]
+        self.tool_local = np.concatenate([d - [*b.position, 0.0]
+                                          for d, b in zip(tool_disks, tools, strict=True)])
+        self.tool_of = np.repeat(np.arange(len(tools)), [len(d) for d in tool_disks])
+        self.start = np.array([b.position for b in tools])
+        centre = np.array(self.cog)
+        self.reach = float(np.max(np.hypot(*(obj[:, :2] - centre).T) + obj[:, 2]))
+        self.fired: dict[str, float] = {}
+        self.depth, self.relative = 0.0, 0.0
+        self.depth_at: dict[str, float] = {}
+        self.relative_at: dict[str, float] = {}
+        self.scenes: dict[str, Scene] = {}
+        self.path: list[NDArray[np.float64]] = []
+
+    def _world(self) -> tuple[Disks, Disks, NDArray[np.float64]]:
+        """Object disks, tool disks (world) and the tools' mean displacement."""
+        positions = np.array([b.position for b in self.tools])
+        tools = self.tool_local.copy()
+        tools[:, :2] += positions[self.tool_of]
+        c, s = math.cos(self.body.angle), math.sin(self.body.angle)
+        x, y = self.body.position
+        obj = self.obj.copy()
+        obj[:, 0] = c * self.obj[:, 0] - s * self.obj[:, 1] + x
+        obj[:, 1] = s * self.obj[:, 0] + c * self.obj[:, 1] + y
+        return obj, tools, (positions - self.start).mean(axis=0)
+
+    def _scene(self, t: float, obj: Disks, tools: Disks, offset: NDArray[np.float64]) -> Scene:
+        parts = np.split(tools, np.cumsum([len(d) for d in self.tool_disks])[:-1])
+        return Scene(t, obj, parts, offset)
+
+    def observe(self, t: float) -> bool:
+        """Check the scene at time ``t`` (s; 0: the start, no escape test); True once every
+        test has fired."""
+        centre = tuple(self.body.local_to_world(self.cog))
+        scene: Scene | None = None
+        if self.measure or "separated" in self.tests:
+            obj, tools, offset = self._world()
+            if self.snapshots:
+                scene = self._scene(t, obj, tools, offset)
+                self.path.append(np.array([t, centre[0] - offset[0], centre[1] - offset[1]]))
+                if t == 0.0:
+                    self.scenes["start"] = scene
+            if self.measure:
+                depth, relative = penetration(obj, tools)
+                if scene is not None and (t == 0.0 or depth > self.depth):
+                    self.scenes["deepest"] = scene
+                self.depth, self.relative = max(self.depth, depth), max(self.relative, relative)
+        if t == 0.0:
+            return False
+        for test in self.tests:
+            if test in self.fired:
+                continue
+            if test == "hull":
+                points = [(tx + x, ty + y) for tool, pts in zip(self.tools, self.corners,
+                                                                 strict=True)
+                          for tx, ty in [tool.position] for x, y in pts]
+                escaped = outside_hull(centre, points)
+            else:
+                c = tools[:, :2].mean(axis=0)
+                extent = float(np.max(np.hypot(*(tools[:, :2] - c).T) + tools[:, 2]))
+                escaped = math.hypot(centre[0] - c[0], centre[1] - c[1]) > extent + self.reach
+            if escaped:
+                self.fired[test] = t
+                self.depth_at[test], self.relative_at[test] = self.depth, self.relative
+                if scene is not None:
+                    self.scenes[test] = scene
+        return len(self.fired) == len(self.tests)
+
+    def record(self, t_max: float) -> TrialRecord:
+        nan = float("nan")
+        return TrialRecord(
+            escape_s={k: self.fired.get(k, t_max) for k in self.tests},
+            penetration={k: self.depth_at.get(k, self.depth) if self.measure else nan
+                         for k in self.tests},
+            relative_penetration={k: self.relative_at.get(k, self.relative) if self.measure
+                                  else nan for k in self.tests},
+            scenes=self.scenes,
+            path=np.array(self.path) if self.snapshots else None,
+        )
+
+
+def shake_trial(
     object_disks: ArrayLike,
     tools: Sequence[ArrayLike],
     params: ShakeParams,
     rng: np.random.Generator,
-) -> float:
-    """Seconds until the object (disks ``(N, 3)`` at its pose) escapes the shaken ``tools`` (one
-    ``(n_k, 3)`` disk array per tool); ``params.t_max`` if it does not escape by then."""
+    tests: Sequence[str] = ESCAPE_TESTS,
+    measure: bool = True,
+    snapshots: bool = False,
+) -> TrialRecord:
+    """One trial: shake ``tools`` (one ``(n_k, 3)`` disk array each) around the object (disks
+    ``(N, 3)`` at its pose) until every escape test in ``tests`` has fired or ``params.t_max``.
+
+    ``measure``: record the deepest object-tool overlap (:func:`penetration`, checked after
+    every physics step); ``snapshots``: also the scenes and the object's path (for figures).
+    The physics does not depend on ``tests``, ``measure`` or ``snapshots``, so the same ``rng``
+    state gives the same trajectory and the same escape times for any of them.
+    """
     obj = as_disks(object_disks, "object_disks")
     tool_disks = [as_disks(t, f"tools[{k}]") for k, t in enumerate(tools)]
     if not tool_disks:
         raise ValueError("tools is empty: at least one caging tool is needed")
+    unknown = sorted(set(tests) - set(ESCAPE_TESTS))
+    if unknown or not tests:
+        raise ValueError(f"tests must be a non-empty subset of {ESCAPE_TESTS}, got {tests!r}")
     space = pymunk.Space()
     space.gravity = (0.0, 0.0)
     space.damping = params.damping
     body, shapes = _object_body(obj, params)
     space.add(body, *shapes)
-    bodies, corners = [], []
+    bodies = []
     for disks in tool_disks:
         tool, tool_shapes = _tool_body(disks, params)
         space.add(tool, *tool_shapes)
         bodies.append(tool)
-        corners.append((hull_vertices(disks[:, :2]) - np.array(tool.position)).tolist())
+    monitor = _Monitor(obj, tool_disks, body, bodies, tests, measure, snapshots)
+    if measure or snapshots:
+        monitor.observe(0.0)
     dt = params.alpha / params.substeps
-    cog = body.center_of_gravity
     for i in range(int(np.ceil(params.t_max / dt - 1e-9))):
         if i % params.substeps == 0:
             draws = rng.integers(len(RANDOM_STEPS), size=len(bodies) if params.independent else 1)
@@ -173,11 +361,23 @@ def escape_time(
                                       strict=True):
                 tool.velocity = (float(vx), float(vy))
         space.step(dt)
-        points = [(tx + x, ty + y) for tool, pts in zip(bodies, corners, strict=True)
-                  for tx, ty in [tool.position] for x, y in pts]
-        if outside_hull(tuple(body.local_to_world(cog)), points):
-            return min((i + 1) * dt, params.t_max)
-    return params.t_max
+        if monitor.observe(min((i + 1) * dt, params.t_max)):
+            break
+    return monitor.record(params.t_max)
+
+
+def escape_time(
+    object_disks: ArrayLike,
+    tools: Sequence[ArrayLike],
+    params: ShakeParams,
+    rng: np.random.Generator,
+) -> float:
+    """Seconds until the object (disks ``(N, 3)`` at its pose) escapes the shaken ``tools`` (one
+    ``(n_k, 3)`` disk array per tool) by ``params.escape_test``; ``params.t_max`` if it does not
+    escape by then."""
+    test = params.escape_test
+    return shake_trial(object_disks, tools, params, rng, tests=(test,),
+                       measure=False).escape_s[test]
 
 
 def escape_times(

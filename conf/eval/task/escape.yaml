@@ -12,6 +12,10 @@ substeps: 5           # physics steps per stride (escape checked after each)
 damping: 0.2          # fraction of the object's velocity kept per second of free motion
 friction: 0.6         # object/tool friction (the tools drag the object)
 independent: false    # true: every tool its own random walk (default: one walk, rigid formation)
+escape_tests: [hull]  # tests watching every trial: hull (the paper's: the centre of mass leaves
+                      # the hull of the tool disk centres), separated (the object clear of the
+                      # tools: the rrt labeller's escape region); see cagelearn.simulation
+require_inside: true  # only configurations whose object centre starts inside the hull (hull test)
 workers: 2            # processes (spawn) for the trials; 1: in this process
 sample_batch: 500     # PC-band configurations drawn and labelled per round
 max_samples: 20000    # at most this many per object

@@ -18,8 +18,10 @@ of workers.
 
 from __future__ import annotations
 
+import functools
 import logging
 import multiprocessing
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
@@ -38,7 +40,7 @@ from cagelearn.geometry import Disks
 from cagelearn.plotting.io import save_figure
 from cagelearn.plotting.scene import draw_scene
 from cagelearn.sampling import sample_configurations
-from cagelearn.simulation import ShakeParams, escape_times, starts_inside
+from cagelearn.simulation import ESCAPE_TESTS, ShakeParams, shake_trial, starts_inside
 from cagelearn.tools import default_tool_kinds, tool_disks_per_tool
 
 log = logging.getLogger(__name__)
@@ -62,9 +64,11 @@ class CageSet:
 
 def find_cages(
     obj: NamedObject, n: int, rng: np.random.Generator, batch: int, max_samples: int,
+    require_inside: bool = True,
 ) -> CageSet:
     """Up to ``n`` C_cage PC-band configurations of ``obj`` whose object centre starts inside the
-    tools' hull, drawn ``batch`` at a time (at most ``max_samples``) and grid-labelled."""
+    tools' hull (any C_cage configuration if not ``require_inside``), drawn ``batch`` at a time
+    (at most ``max_samples``) and grid-labelled."""
     kinds = default_tool_kinds()
     tools: list[list[Disks]] = []
     q_cl: list[float] = []
@@ -79,7 +83,8 @@ def find_cages(
                     for k in range(len(configs))]
         labels = label_batch(obj.disks, [np.concatenate(t) for t in per_tool])
         for t, lab in zip(per_tool, labels, strict=True):
-            if lab.in_cage and len(tools) < n and starts_inside(obj.disks, t):
+            if lab.in_cage and len(tools) < n and (not require_inside
+                                                   or starts_inside(obj.disks, t)):
                 tools.append(t)
                 q_cl.append(lab.q_cl)
                 eps_col.append(lab.eps_col)
@@ -88,11 +93,15 @@ def find_cages(
 
 def _trials(
     job: tuple[int, int], obj: Disks, tools: list[Disks], params: ShakeParams, seed: int,
-    trials: int,
+    trials: int, tests: Sequence[str] = ("hull",),
 ) -> tuple[tuple[int, int], NDArray[np.float64]]:
-    """Worker: ``trials`` escape times of configuration ``job = (object, config)``."""
+    """Worker: escape times ``(trials, len(tests))`` (s) of configuration ``job = (object,
+    config)``, every trial watched by each escape test of ``tests`` (trial ``t`` seeded by
+    ``[seed, object, config, t]``)."""
     o, c = job
-    return job, escape_times(obj, tools, params, [[seed, o, c, t] for t in range(trials)])
+    times = [shake_trial(obj, tools, params, np.random.default_rng([seed, o, c, t]), tests,
+                         measure=False).escape_s for t in range(trials)]
+    return job, np.array([[record[test] for test in tests] for record in times])
 
 
 def pearson(a: NDArray[np.float64], b: NDArray[np.float64]) -> float | None:
@@ -121,6 +130,11 @@ class EscapeTask:
         trials: shaking trials per configuration (the paper's 100).
         alpha, step, t_max, substeps, damping, friction, independent: the simulation
             (:class:`cagelearn.simulation.ShakeParams`; ``alpha`` the paper's 0.05 s).
+        escape_tests: the escape tests watching every trial (:data:`ESCAPE_TESTS`: ``"hull"``,
+            the paper's, and the stricter ``"separated"``); the first is the one the top-level
+            results and the figure's middle rows use, each has its results in ``by_test``.
+        require_inside: keep only configurations whose object centre starts inside the tools'
+            hull (the hull test needs it: it would fire at once otherwise).
         workers: processes for the trials (spawned); 1 runs them in this process.
         sample_batch, max_samples: configurations drawn per round / at most, per object.
         use_pipeline: also correlate with the Q_cl of CageClearanceNN (needs the models).
@@ -133,6 +147,7 @@ class EscapeTask:
         damping: float = 0.2, friction: float = 0.6, independent: bool = False,
         workers: int = 2, sample_batch: int = 500,
         max_samples: int = 20_000, use_pipeline: bool = True, setting: str = "default",
+        escape_tests: Sequence[str] = ("hull",), require_inside: bool = True,
     ) -> None:
         self.objects = list(objects or PAPER_OBJECTS)
         for name, value in [("n_configs", n_configs), ("trials", trials), ("workers", workers),
@@ -141,6 +156,14 @@ class EscapeTask:
                 raise ValueError(f"{name} must be a positive int, got {value!r}")
         self.params = ShakeParams(alpha=alpha, step=step, t_max=t_max, substeps=substeps,
                                   damping=damping, friction=friction, independent=independent)
+        self.tests = tuple(escape_tests)
+        if not self.tests or set(self.tests) - set(ESCAPE_TESTS):
+            raise ValueError(f"escape_tests must be a non-empty list of {ESCAPE_TESTS}, got "
+                             f"{list(escape_tests)!r}")
+        if "hull" in self.tests and not require_inside:
+            raise ValueError("escape_tests includes 'hull', which needs require_inside: true "
+                             "(a configuration starting outside the hull escapes at once)")
+        self.require_inside = bool(require_inside)
         self.n_configs, self.trials, self.workers = n_configs, trials, workers
         self.sample_batch, self.max_samples = sample_batch, max_samples
         self.use_pipeline, self.setting = use_pipeline, setting
@@ -148,77 +171,105 @@ class EscapeTask:
     def run(self, context: EvalContext) -> dict[str, Any]:
         objects = named_objects(self.objects, context.seed)
         cages = [find_cages(obj, self.n_configs, np.random.default_rng([context.seed, o]),
-                            self.sample_batch, self.max_samples)
+                            self.sample_batch, self.max_samples, self.require_inside)
                  for o, obj in enumerate(tqdm(objects, desc="finding cages", unit="object"))]
         for obj, cage in zip(objects, cages, strict=True):
             if len(cage.tools) < 2:
                 raise ValueError(f"object {obj.name!r}: {len(cage.tools)} usable C_cage "
                                  f"configurations in {cage.sampled} samples; raise "
                                  "task.max_samples or choose another object")
-        times = self._simulate(objects, cages, context.seed)
+        worker = functools.partial(_trials, tests=self.tests)
+        times = self._simulate(objects, cages, context.seed, worker=worker)  # (C, trials, T)
         q_net = self._predicted_q(context, objects, cages) if self.use_pipeline else None
 
         rows = {}
         for o, (obj, cage) in enumerate(zip(objects, cages, strict=True)):
-            norm = times[o] / self.params.t_max  # (configs, trials)
-            mean, var = norm.mean(axis=1), norm.var(axis=1)
-            r_mean = {key: pearson(mean, v) for key, v in [("q", cage.q_cl), ("eps", cage.eps_col)]}
+            by_test = {test: self._test_stats(times[o][:, :, k], cage,
+                                              None if q_net is None else q_net[o])
+                       for k, test in enumerate(self.tests)}
             rows[obj.name] = {
                 "configs": len(cage.tools),
                 "sampled": cage.sampled,
                 "q_cl_range": [float(cage.q_cl.min()), float(cage.q_cl.max())],
-                "mean_escape_normalised": float(mean.mean()),
-                "mean_variance_normalised": float(var.mean()),
-                "escaped_fraction": float(np.mean(times[o] < self.params.t_max)),
-                "pearson_q_cl": r_mean["q"],
-                "pearson_q_cl_ci95": pearson_interval(mean, cage.q_cl),
-                "pearson_q_cl_predicted": None if q_net is None else pearson(mean, q_net[o]),
-                "pearson_eps_col": r_mean["eps"],
-                "spearman_mean_variance": None if np.ptp(mean) == 0 or np.ptp(var) == 0
-                else float(spearmanr(mean, var).statistic),
-                "per_config": {"q_cl": cage.q_cl.tolist(), "mean": mean.tolist(),
-                               "variance": var.tolist(),
-                               **({} if q_net is None else {"q_cl_predicted": q_net[o].tolist()})},
+                "complete_cages": int(np.sum(cage.q_cl == 0)),
+                **by_test[self.tests[0]],
+                **({"by_test": by_test} if len(self.tests) > 1 else {}),
             }
-            log.info("%s: r(Q_cl) %s, r(predicted Q_cl) %s over %d configurations", obj.name,
-                     rows[obj.name]["pearson_q_cl"], rows[obj.name]["pearson_q_cl_predicted"],
-                     len(cage.tools))
-        save_figure(escape_figure(objects, cages, rows), context.out_dir / FIGURE_FILE)
+            log.info("%s over %d configurations: %s", obj.name, len(cage.tools), ", ".join(
+                f"{test}: r(Q_cl) {row['pearson_q_cl']}" for test, row in by_test.items()))
+        save_figure(escape_figure(objects, cages, rows, self.tests),
+                    context.out_dir / FIGURE_FILE)
         rs = [r["pearson_q_cl"] for r in rows.values() if r["pearson_q_cl"] is not None]
         return {
             "setting": self.setting,
             "trials": self.trials,
             "t_max_s": self.params.t_max,
             "alpha_s": self.params.alpha,
+            "escape_tests": list(self.tests),
+            "require_inside": self.require_inside,
             "objects": rows,
             "mean_pearson_q_cl": float(np.mean(rs)) if rs else None,
             "figure": FIGURE_FILE,
         }
 
+    def _test_stats(self, times: NDArray[np.float64], cage: CageSet,
+                    q_net: NDArray[np.float64] | None) -> dict[str, Any]:
+        """The statistics of one escape test's times ``(configs, trials)`` (s): normalised mean
+        and variance, escape fractions (all, complete cages), Pearson r of the mean escape time
+        with Q_cl (its Fisher-z interval), with CageClearanceNN's Q_cl ``q_net`` ``(configs,)``
+        and with the clearance; the per-configuration values."""
+        norm = times / self.params.t_max
+        mean, var = norm.mean(axis=1), norm.var(axis=1)
+        complete = cage.q_cl == 0
+        return {
+            "mean_escape_normalised": float(mean.mean()),
+            "mean_variance_normalised": float(var.mean()),
+            "escaped_fraction": float(np.mean(times < self.params.t_max)),
+            "complete_cages_escaped_fraction": (float(np.mean(times[complete]
+                                                              < self.params.t_max))
+                                                if complete.any() else None),
+            "pearson_q_cl": pearson(mean, cage.q_cl),
+            "pearson_q_cl_ci95": pearson_interval(mean, cage.q_cl),
+            "pearson_q_cl_predicted": None if q_net is None else pearson(mean, q_net),
+            "pearson_eps_col": pearson(mean, cage.eps_col),
+            "spearman_mean_variance": None if np.ptp(mean) == 0 or np.ptp(var) == 0
+            else float(spearmanr(mean, var).statistic),
+            "per_config": {"q_cl": cage.q_cl.tolist(), "mean": mean.tolist(),
+                           "variance": var.tolist(),
+                           **({} if q_net is None else {"q_cl_predicted": q_net.tolist()})},
+        }
+
     def _simulate(
-        self, objects: list[NamedObject], cages: list[CageSet], seed: int
+        self, objects: list[NamedObject], cages: list[CageSet], seed: int,
+        worker: Callable[..., tuple[tuple[int, int], NDArray[np.float64]]] = _trials,
+        params: ShakeParams | None = None,
     ) -> list[NDArray[np.float64]]:
-        """Escape times ``(configs, trials)`` per object, over ``workers`` processes."""
-        times = [np.zeros((len(c.tools), self.trials)) for c in cages]
+        """Per object, one ``worker(job, object_disks, tools, params, seed, trials)`` result per
+        configuration stacked, over ``workers`` processes: with the default :func:`_trials`,
+        escape times ``(configs, trials)`` in seconds. ``worker`` must be a module-level
+        function (spawned processes import it); ``params`` default ``self.params``."""
+        params = self.params if params is None else params
+        results: dict[tuple[int, int], NDArray[np.float64]] = {}
         jobs = [((o, c), objects[o].disks, tools)
                 for o, cage in enumerate(cages) for c, tools in enumerate(cage.tools)]
         bar = tqdm(total=len(jobs), desc="shaking", unit="config")
         if self.workers == 1:
-            done = (_trials(j, d, t, self.params, seed, self.trials) for j, d, t in jobs)
-            for (o, c), result in done:
-                times[o][c] = result
+            for j, d, t in jobs:
+                job, result = worker(j, d, t, params, seed, self.trials)
+                results[job] = result
                 bar.update()
         else:
             context = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(self.workers, mp_context=context) as pool:
-                futures = [pool.submit(_trials, j, d, t, self.params, seed, self.trials)
+                futures = [pool.submit(worker, j, d, t, params, seed, self.trials)
                            for j, d, t in jobs]
                 for future in as_completed(futures):
-                    (o, c), result = future.result()
-                    times[o][c] = result
+                    job, result = future.result()
+                    results[job] = result
                     bar.update()
         bar.close()
-        return times
+        return [np.stack([results[o, c] for c in range(len(cage.tools))]) if cage.tools
+                else np.zeros((0, self.trials)) for o, cage in enumerate(cages)]
 
     def _predicted_q(
         self, context: EvalContext, objects: list[NamedObject], cages: list[CageSet]
@@ -231,15 +282,19 @@ class EscapeTask:
 
 
 def escape_figure(
-    objects: list[NamedObject], cages: list[CageSet], rows: dict[str, dict[str, Any]]
+    objects: list[NamedObject], cages: list[CageSet], rows: dict[str, dict[str, Any]],
+    tests: Sequence[str] = ("hull",),
 ) -> plt.Figure:
     """Like the paper's Fig. 17, one column per object: the object with its first configuration;
-    configurations sorted by mean normalised escape time (mean blue, variance grey, Q_cl / its
-    maximum orange); mean normalised escape time against Q_cl with Pearson r."""
+    configurations sorted by mean normalised escape time under the first test (mean blue,
+    variance grey, Q_cl / its maximum orange); then per escape test, mean normalised escape time
+    against Q_cl with Pearson r and its 95 % interval."""
     n = len(objects)
-    fig, axes = plt.subplots(3, n, figsize=(2.1 * n, 6.0), squeeze=False)
+    fig, axes = plt.subplots(2 + len(tests), n, figsize=(2.1 * n, 2.0 * (2 + len(tests))),
+                             squeeze=False)
     for k, (obj, cage) in enumerate(zip(objects, cages, strict=True)):
-        row = rows[obj.name]["per_config"]
+        by_test = rows[obj.name].get("by_test", {tests[0]: rows[obj.name]})
+        row = by_test[tests[0]]["per_config"]
         mean, var, q = (np.array(row[key]) for key in ("mean", "variance", "q_cl"))
         draw_scene(axes[0, k], obj.disks, np.concatenate(cage.tools[0]), polygon=obj.polygon,
                    title=obj.name, half=24.0)
@@ -250,16 +305,21 @@ def escape_figure(
         ax.plot(x, mean[order], color=MEAN_COLOUR, lw=1, label="mean escape time")
         ax.plot(x, q[order] / max(q.max(), 1e-9), color=Q_COLOUR, lw=0.8, label="Q_cl / max")
         ax.set_ylim(0, 1.05)
-        ax.set_xlabel("configurations by escape time", fontsize=6)
-        ax = axes[2, k]
-        ax.scatter(q, mean, s=6, color=MEAN_COLOUR)
-        r = rows[obj.name]["pearson_q_cl"]
-        ax.set_title("n/a" if r is None else f"Pearson r = {r:.2f}", fontsize=7)
-        ax.set_xlabel("Q_cl (grid labeller)", fontsize=6)
-        ax.set_ylim(0, 1.05)
+        ax.set_xlabel(f"configurations by escape time ({tests[0]})", fontsize=6)
+        for j, test in enumerate(tests):
+            ax = axes[2 + j, k]
+            stats = by_test[test]
+            ax.scatter(q, stats["per_config"]["mean"], s=6, color=MEAN_COLOUR)
+            r, ci = stats["pearson_q_cl"], stats["pearson_q_cl_ci95"]
+            ax.set_title("n/a" if r is None else f"{test}: r = {r:.2f}" + (
+                "" if ci is None else f" [{ci[0]:.2f}, {ci[1]:.2f}]"), fontsize=7)
+            ax.set_xlabel("Q_cl (grid labeller)", fontsize=6)
+            ax.set_ylim(0, 1.05)
+            if k == 0:
+                ax.set_ylabel(f"mean escape time / t_max\n({test} test)", fontsize=6)
         if k == 0:
             axes[1, k].legend(fontsize=5, loc="upper left")
-            axes[2, k].set_ylabel("mean escape time / t_max", fontsize=6)
         for a in axes[1:, k]:
             a.tick_params(labelsize=5)
+    fig.tight_layout()
     return fig

@@ -227,7 +227,7 @@ class _Monitor:
 
     def __init__(
         self, obj: Disks, tool_disks: list[Disks], body: pymunk.Body, tools: list[pymunk.Body],
-        tests: Sequence[str], measure: bool, snapshots: bool,
+        tests: Sequence[str], measure: bool, snapshots: bool, rigid: bool,
     ) -> None:
         self.obj, self.tool_disks, self.body, self.tools = obj, tool_disks, body, tools
         self.tests, self.snapshots = list(tests), snapshots
@@ -241,12 +241,41 @@ class _Monitor:
         self.start = np.array([b.position for b in tools])
         centre = np.array(self.cog)
         self.reach = float(np.max(np.hypot(*(obj[:, :2] - centre).T) + obj[:, 2]))
+        # the tools' bounding circle (separated test): its centre follows the tools; a rigid
+        # formation (all tools on one walk) keeps its radius, so it is computed once
+        self.rigid = rigid
+        self.counts = [len(d) for d in tool_disks]
+        self.local_sum = self.tool_local[:, :2].sum(axis=0).tolist()
+        all_tools = np.concatenate(tool_disks)
+        self.extent = self._extent(all_tools[:, :2].mean(axis=0), all_tools)
         self.fired: dict[str, float] = {}
         self.depth, self.relative = 0.0, 0.0
         self.depth_at: dict[str, float] = {}
         self.relative_at: dict[str, float] = {}
         self.scenes: dict[str, Scene] = {}
         self.path: list[NDArray[np.float64]] = []
+
+    @staticmethod
+    def _extent(c: NDArray[np.float64], tools: Disks) -> float:
+        """The radius of the tools' bounding circle about ``c`` (units)."""
+        return float(np.max(np.hypot(*(tools[:, :2] - c).T) + tools[:, 2]))
+
+    def _separated(self, centre: tuple[float, float]) -> bool:
+        """The separated test: the object's bounding circle (about its centre of mass
+        ``centre``) lies outside the tools' (about the mean tool disk centre)."""
+        positions = [b.position for b in self.tools]
+        total = sum(self.counts)
+        cx = (sum(n * p[0] for n, p in zip(self.counts, positions, strict=True))
+              + self.local_sum[0]) / total
+        cy = (sum(n * p[1] for n, p in zip(self.counts, positions, strict=True))
+              + self.local_sum[1]) / total
+        if self.rigid:
+            extent = self.extent
+        else:
+            tools = self.tool_local.copy()
+            tools[:, :2] += np.array(positions)[self.tool_of]
+            extent = self._extent(np.array([cx, cy]), tools)
+        return math.hypot(centre[0] - cx, centre[1] - cy) > extent + self.reach
 
     def _world(self) -> tuple[Disks, Disks, NDArray[np.float64]]:
         """Object disks, tool disks (world) and the tools' mean displacement."""
@@ -269,7 +298,7 @@ class _Monitor:
         test has fired."""
         centre = tuple(self.body.local_to_world(self.cog))
         scene: Scene | None = None
-        if self.measure or "separated" in self.tests:
+        if self.measure:
             obj, tools, offset = self._world()
             if self.snapshots:
                 scene = self._scene(t, obj, tools, offset)
@@ -292,9 +321,7 @@ class _Monitor:
                           for tx, ty in [tool.position] for x, y in pts]
                 escaped = outside_hull(centre, points)
             else:
-                c = tools[:, :2].mean(axis=0)
-                extent = float(np.max(np.hypot(*(tools[:, :2] - c).T) + tools[:, 2]))
-                escaped = math.hypot(centre[0] - c[0], centre[1] - c[1]) > extent + self.reach
+                escaped = self._separated(centre)
             if escaped:
                 self.fired[test] = t
                 self.depth_at[test], self.relative_at[test] = self.depth, self.relative
@@ -349,7 +376,8 @@ def shake_trial(
         tool, tool_shapes = _tool_body(disks, params)
         space.add(tool, *tool_shapes)
         bodies.append(tool)
-    monitor = _Monitor(obj, tool_disks, body, bodies, tests, measure, snapshots)
+    monitor = _Monitor(obj, tool_disks, body, bodies, tests, measure, snapshots,
+                       rigid=not params.independent or len(bodies) == 1)
     if measure or snapshots:
         monitor.observe(0.0)
     dt = params.alpha / params.substeps

@@ -26,12 +26,15 @@ from cagelearn.report.seeds import summarize, t_interval
 from cagelearn.report.sweeps import (
     BEST_RATIO_CLAIM,
     CAGE_RATIO_CLAIM,
+    FEW_OBJECTS_CLAIM,
     GAIN_CLAIM,
     NO_GAIN_CLAIM,
     cage_ratio,
     clearance_intervals,
     clearance_objects,
     mask_objects,
+    thread_spread,
+    threads,
 )
 
 SEEDS = (0, 1, 2)
@@ -39,13 +42,15 @@ SEEDS = (0, 1, 2)
 
 def make_run(sweep: str, seed: int, metrics: dict[str, float], *, data: str = "pc_band",
              arch: str = "multires", ratio: float = 0.1, n_objects: int | None = None,
-             scale: str = "medium", curves: dict[str, list[float]] | None = None) -> Run:
+             scale: str = "medium", curves: dict[str, list[float]] | None = None,
+             num_threads: int = 1) -> Run:
     """A run as :func:`~cagelearn.report.runs.read_run` gives one."""
     config = {"task_name": f"sweep_{sweep}", "seed": seed, "scale_name": scale,
+              "num_threads": num_threads,
               "model": {"arch": arch},  # data.root: the same interpolation for every dataset
               "data": {"root": "${paths.log_dir}/datasets/${hydra:runtime.choices.data}-cpu",
                        "cage_ratio": ratio, "n_objects": n_objects}}
-    return Run(job_dir=Path(f"{sweep}/{data}-{arch}-{ratio}-{n_objects}-{seed}"),
+    return Run(job_dir=Path(f"{sweep}/{data}-{arch}-{ratio}-{n_objects}-{num_threads}-{seed}"),
                sweep_name=sweep, choices={"data": data, "model": arch}, config=config,
                metrics=metrics, curves=curves)
 
@@ -203,6 +208,32 @@ def test_clearance_objects_claims_follow_the_object_count():
     trend = [f for f in paper.findings if f.claim.startswith("MSE falls")]
     assert [f.verdict for f in trend] == [HOLDS, HOLDS]
     assert len(errorbars(paper.figure.axes[0])) == 2
+
+
+def test_few_objects_finding_asks_the_lowest_interval_to_be_worst():
+    runs = [make_run("clearance_objects", s, {"test/mse": 0.1, "test/mse_q0-1": q0 + 0.001 * s,
+                                              "test/mse_q1-2": 0.02 + 0.001 * s},
+                     data="pc_general", arch=arch, n_objects=n)
+            for arch, n, q0 in (("multires", 10, 0.5), ("singleres", 10, 0.5),
+                                ("multires", None, 0.01), ("singleres", None, 0.01))
+            for s in SEEDS]
+    (few,) = [f for f in clearance_objects(runs).findings if f.claim == FEW_OBJECTS_CLAIM]
+    assert few.context == "pc_general, multires, 10 objects" and few.verdict == HOLDS
+    assert (few.a, few.b) == ("Q_cl 0–1", "Q_cl 1–2")
+
+
+def test_thread_spread_sets_thread_differences_beside_the_seed_spread():
+    runs = [make_run("threads", s, {"test/mse": 0.1 + 0.01 * s + 0.002 * (t - 1),
+                                    "test/auroc": 0.9, "test/ap": 0.9}, num_threads=t)
+            for t in (1, 2) for s in SEEDS]
+    spread = thread_spread(runs, "test/mse")
+    assert spread.differences == pytest.approx([0.002] * 3)
+    assert spread.seed_sd == pytest.approx(0.01)
+    assert sorted(spread.by_threads) == [1, 2] and spread.by_threads[2].mean == pytest.approx(0.112)
+    report = threads(runs)
+    assert [r[:2] for r in report.table_rows] == [["1", "3"], ["2", "3"]]
+    assert "mean 0.002" in report.notes and "sd over seeds 0.01" in report.notes
+    assert len(report.figure.axes[0].lines) == 2  # one line over seeds per thread count
 
 
 def fake_job(job_dir: Path, seed: int, arch: str, ratio: float, metrics: dict) -> None:

@@ -32,7 +32,7 @@ def markdown(report: Report, sweep_dir: Path, missing: list[Path]) -> str:
               "|" + "---|" * len(report.table_columns)]
     lines += ["| " + " | ".join(row) + " |" for row in report.table_rows]
     if report.notes:
-        lines += ["", f"Paper: {report.notes}"]
+        lines += ["", report.notes]
     findings = markdown_lines(report.findings)
     if findings:
         lines += ["", *findings]

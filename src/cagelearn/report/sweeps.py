@@ -83,7 +83,7 @@ class Report:
             seeds; metrics as ``mean ± half-width`` of the 95 % t interval).
         figure: means over seeds with their intervals beside the paper's numbers.
         findings: the comparisons the sweep tests, with their verdicts.
-        notes: the paper's findings where it gives no numbers.
+        notes: a paragraph under the table (the paper's findings where it gives no numbers).
     """
 
     title: str
@@ -405,7 +405,10 @@ def _clearance_objects_findings(groups: Sequence[Group]) -> list[Finding]:
         if len(values) == 2:
             findings.append(compare("clearance_objects", FEWER_ERRORS_CLAIM,
                                     f"{dataset}, {arch}", "test/mse", *values.items(), "a > b"))
-    return findings
+    fewest = min((g[0].n_objects for g in groups), key=_objects_key, default=None)
+    few = [g for g in groups if g[0].n_objects == fewest and g[0].n_objects != ALL_OBJECTS
+           and g[0].arch == "multires"]
+    return findings + _lowest_interval_worst(few, "clearance_objects", FEW_OBJECTS_CLAIM)
 
 
 def clearance_objects(runs: Sequence[Run]) -> Report:
@@ -438,9 +441,10 @@ def clearance_objects(runs: Sequence[Run]) -> Report:
 
 
 LOW_QCL_CLAIM = "low Q_cl has the largest error (Fig. 13 right)"
+FEW_OBJECTS_CLAIM = "few training objects do not generalise at low Q_cl (Fig. 13 left)"
 
 
-def _clearance_intervals_findings(groups: Sequence[Group]) -> list[Finding]:
+def _lowest_interval_worst(groups: Sequence[Group], sweep: str, claim: str) -> list[Finding]:
     """Per configuration: the MSE in the lowest Q_cl interval above that in every other."""
     findings = []
     for group in groups:
@@ -449,8 +453,7 @@ def _clearance_intervals_findings(groups: Sequence[Group]) -> list[Finding]:
                   if (s := _summary(group, k)) is not None}
         if keys:
             run = group[0]
-            best = best_of("clearance_intervals", LOW_QCL_CLAIM,
-                           f"{run.dataset}, {run.arch}, {_objects(run.n_objects)}",
+            best = best_of(sweep, claim, f"{run.dataset}, {run.arch}, {_objects(run.n_objects)}",
                            "test/mse per Q_cl interval", values,
                            f"Q_cl {_interval_name(keys[0])}", "a > b")
             if best is not None:
@@ -466,8 +469,72 @@ def clearance_intervals(runs: Sequence[Run]) -> Report:
     ax.set_title(f"final CageClearanceNN: MSE per Q_cl interval (Fig. 13 right)\n"
                  f"{_over_seeds(groups)}")
     return _report("CageClearanceNN error per Q_cl interval (paper Sec. 7.4, Fig. 13)", groups,
-                   _clearance_columns(runs), fig, _clearance_intervals_findings(groups),
+                   _clearance_columns(runs), fig,
+                   _lowest_interval_worst(groups, "clearance_intervals", LOW_QCL_CLAIM),
                    paper.CLEARANCE_INTERVALS_FINDINGS)
+
+
+THREAD_METRICS = ("test/mse", "test/auroc", "test/ap")
+
+
+@dataclass(frozen=True)
+class ThreadSpread:
+    """How far a metric moves with the torch thread count, beside how far it moves with the
+    seed: ``by_threads`` its values over seeds per thread count, ``differences`` the
+    per-seed ``|value(t) - value(t')|`` over every two thread counts (seeds run at both)."""
+
+    metric: str
+    by_threads: dict[int, SeedSummary]
+    differences: list[float]
+
+    @property
+    def seed_sd(self) -> float:
+        """The largest sd over seeds of one thread count."""
+        return max(s.sd for s in self.by_threads.values())
+
+    def text(self) -> str:
+        diffs = np.array(self.differences)
+        return (f"{self.metric}: |thread-count difference| per seed mean {diffs.mean():.3g}, "
+                f"max {diffs.max():.3g} (n={diffs.size}); sd over seeds {self.seed_sd:.3g}"
+                if diffs.size else f"{self.metric}: no seed ran at two thread counts")
+
+
+def thread_spread(runs: Sequence[Run], metric: str) -> ThreadSpread:
+    """:class:`ThreadSpread` of ``metric`` over runs that differ only by ``num_threads`` and
+    ``seed`` (one configuration per thread count)."""
+    groups = _groups(runs, lambda r: int(r.config["num_threads"]))
+    by_threads = {int(g[0].config["num_threads"]): s for g in groups
+                  if (s := _summary(g, metric)) is not None}
+    values = {int(g[0].config["num_threads"]): {r.seed: _metric(r, metric) for r in g}
+              for g in groups}
+    differences = [abs(values[a][seed] - values[b][seed])
+                   for a, b in itertools.combinations(sorted(values), 2)
+                   for seed in sorted(values[a].keys() & values[b].keys())
+                   if values[a][seed] is not None and values[b][seed] is not None]
+    return ThreadSpread(metric, by_threads, differences)
+
+
+def threads(runs: Sequence[Run]) -> Report:
+    """The thread count's effect on CageMaskNN's test metrics beside the seed's."""
+    groups = _groups(runs, lambda r: int(r.config["num_threads"]))
+    columns = [Column("torch threads", value=lambda r: int(r.config["num_threads"])),
+               Column("test MSE", "test/mse"), Column("test AUROC", "test/auroc"),
+               Column("test AP", "test/ap")]
+    spreads = [thread_spread(runs, m) for m in THREAD_METRICS]
+    fig, axes = plt.subplots(1, len(THREAD_METRICS), figsize=(5 * len(THREAD_METRICS), 4))
+    for ax, metric in zip(axes, THREAD_METRICS, strict=True):
+        for group in groups:
+            ax.plot([r.seed for r in group], [_metric(r, metric) for r in group], marker="o",
+                    label=f"{group[0].config['num_threads']} thread(s)")
+        ax.set_xlabel("seed")
+        ax.set_ylabel(metric)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("CageMaskNN (multires, 10 % C_cage, PC-band): the same seeds at other thread "
+                 "counts")
+    return _report("What the thread count does to a run's numbers, beside the seed", groups,
+                   columns, fig, [], "Thread-count spread against seed spread: "
+                   + "; ".join(s.text() for s in spreads) + ".")
 
 
 SWEEPS: dict[str, Callable[[Sequence[Run]], Report]] = {
@@ -475,5 +542,6 @@ SWEEPS: dict[str, Callable[[Sequence[Run]], Report]] = {
     "mask_objects": mask_objects,
     "clearance_objects": clearance_objects,
     "clearance_intervals": clearance_intervals,
+    "threads": threads,
 }
 """The report of each sweep of ``conf/sweep`` (by its name)."""

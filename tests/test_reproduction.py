@@ -1,0 +1,83 @@
+"""cagelearn.report.reproduction: the verdict page from archived sweeps and eval results."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import yaml
+
+from cagelearn.report.findings import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE
+from cagelearn.report.reproduction import acquisition_rows, build, escape_rows, verdict_of
+from cagelearn.report.sweeps import CAGE_RATIO_CLAIM
+
+
+def write_job(job_dir: Path, seed: int, arch: str, ratio: float, mse: float) -> None:
+    """A finished cage_ratio job as train.py (or sweeps.archive) leaves one."""
+    (job_dir / ".hydra").mkdir(parents=True)
+    config = {"task_name": "sweep_cage_ratio", "seed": seed, "num_threads": 1,
+              "model": {"arch": arch}, "data": {"cage_ratio": ratio, "n_objects": None}}
+    (job_dir / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config))
+    choices = {"hydra": {"runtime": {"choices": {"data": "pc_band", "model": arch}}}}
+    (job_dir / ".hydra" / "hydra.yaml").write_text(yaml.safe_dump(choices))
+    metrics = {"test/mse": mse, "test/auroc": 0.9, "test/ap": 0.9, "perf/wall_s": 600.0,
+               "run/num_threads": 1}
+    (job_dir / "metrics.json").write_text(json.dumps(metrics))
+
+
+def test_page_gathers_sweep_escape_and_acquisition_verdicts(tmp_path):
+    runs = tmp_path / "runs"
+    sweep = runs / "sweep_cage_ratio" / "medium"
+    job = 0
+    for ratio, (multi, single) in ((0.1, (0.06, 0.15)), (0.2, (0.10, 0.10))):
+        for seed in range(3):
+            write_job(sweep / str(job), seed, "multires", ratio, multi + 0.001 * seed)
+            write_job(sweep / str(job + 1), seed, "singleres", ratio, single + 0.002 * seed)
+            job += 2
+    (sweep / "multirun.yaml").write_text("{}")
+    results = tmp_path / "results"
+    (results / "reproduction").mkdir(parents=True)
+    escape = {"trials": 30, "escape_tests": ["hull", "separated"], "objects": {"clench": {
+        "configs": 300, "by_test": {
+            "hull": {"pearson_q_cl": 0.2, "pearson_q_cl_ci95": [0.09, 0.31]},
+            "separated": {"pearson_q_cl": -0.5, "pearson_q_cl_ci95": [-0.6, -0.4]}}}}}
+    (results / "reproduction" / "escape_full.json").write_text(json.dumps(escape))
+    page, summary = build(runs, results, "medium")
+    rows = {r["finding"]: r for r in summary["rows"]}
+    row = rows[CAGE_RATIO_CLAIM]
+    assert row["verdict"] == f"mixed: {HOLDS} (cage ratio 10%); {INCONCLUSIVE} (cage ratio 20%)"
+    assert row["compute"] == "12 runs, 2.0 run-hours at 1 thread(s)"
+    clench = rows["escape time falls as Q_cl rises: clench (Fig. 17)"]
+    assert clench["verdict"] == f"mixed: {HOLDS} (separated test); {DOES_NOT_HOLD} (hull test)"
+    assert clench["paper"] == "r = -0.462"
+    # the sweep's own report is written beside the page, and missing sources are listed
+    assert (results / "reproduction" / "cage_ratio" / "cage_ratio.md").is_file()
+    assert "[cage_ratio](reproduction/cage_ratio/cage_ratio.md)" in page
+    assert any("sweep `mask_objects`" in m for m in summary["missing"])
+    assert any("`acquisition`" in m for m in summary["missing"])
+
+
+def test_acquisition_rows_read_paired_differences_either_way():
+    paired = [  # a - b with its interval, as task=acquisition writes them
+        {"a": "vae", "b": "hausdorff", "column": "cf_top1", "difference": 10.0, "low": 4.0,
+         "high": 16.0},
+        {"a": "hamming", "b": "vae", "column": "cf_top1", "difference": -3.0, "low": -9.0,
+         "high": 2.0},  # the claim asks vae - hamming: read flipped
+        {"a": "hausdorff", "b": "vae", "column": "cage_top1", "difference": 1.0, "low": -5.0,
+         "high": 6.0},
+    ]
+    rows = {r.finding: r for r in acquisition_rows(
+        {"table2_paired": paired, "bootstrap": {"n_queries": 30}}, "cmd")}
+    cf = rows["the VAE finds the most collision-free placements (Table 2)"]
+    assert cf.verdict == f"mixed: {HOLDS} (vae − hausdorff, collision-free top 1 (%)); " \
+                         f"{INCONCLUSIVE} (vae − hamming, collision-free top 1 (%))"
+    assert "vae − hamming, collision-free top 1 (%): +3 [-2, +9]" in cf.ours
+    same = rows["no significant difference between Hausdorff and the VAE (Table 2)"]
+    assert same.verdict == f"**{HOLDS}**" and "n = 30 query objects" in same.ours
+
+
+def test_verdict_of_one_kind_is_that_kind():
+    assert verdict_of([("a", HOLDS), ("b", HOLDS)]) == f"**{HOLDS}**"
+    rows = escape_rows({"trials": 10, "objects": {"disk": {
+        "configs": 5, "pearson_q_cl": -0.6, "pearson_q_cl_ci95": [-0.8, -0.3]}}}, "cmd")
+    assert rows[0].verdict == f"**{HOLDS}**" and "hull: r = -0.60" in rows[0].ours

@@ -1,0 +1,3 @@
+- seed=0
+- +sweep=clearance_intervals
+- scale=medium

@@ -1,0 +1,34 @@
+hydra:
+  runtime:
+    choices:
+      sweep: clearance_intervals
+      debug: null
+      experiment: null
+      scale: medium
+      hydra: default
+      paths: default
+      model: multires
+      callbacks: default
+      logger: tensorboard
+      trainer: cpu
+      task: clearance
+      data: pc_general
+      hydra/env: default
+      hydra/callbacks: null
+      hydra/job_logging: default
+      hydra/hydra_logging: default
+      hydra/hydra_help: default
+      hydra/help: default
+      hydra/sweeper: basic
+      hydra/launcher: joblib
+      hydra/output: default
+  overrides:
+    hydra:
+    - hydra/launcher=joblib
+    - hydra.launcher.n_jobs=2
+    task:
+    - seed=1
+    - +sweep=clearance_intervals
+    - scale=medium
+  job:
+    num: 1

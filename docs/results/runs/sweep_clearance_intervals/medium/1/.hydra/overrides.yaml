@@ -1,0 +1,3 @@
+- seed=1
+- +sweep=clearance_intervals
+- scale=medium

@@ -1,0 +1,3 @@
+- seed=2
+- +sweep=clearance_intervals
+- scale=medium

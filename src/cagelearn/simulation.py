@@ -244,10 +244,9 @@ class _Monitor:
         # the tools' bounding circle (separated test): its centre follows the tools; a rigid
         # formation (all tools on one walk) keeps its radius, so it is computed once
         self.rigid = rigid
-        self.counts = [len(d) for d in tool_disks]
-        self.local_sum = self.tool_local[:, :2].sum(axis=0).tolist()
         all_tools = np.concatenate(tool_disks)
-        self.extent = self._extent(all_tools[:, :2].mean(axis=0), all_tools)
+        self.centroid = all_tools[:, :2].mean(axis=0).tolist()
+        self.extent = self._extent(np.array(self.centroid), all_tools)
         self.fired: dict[str, float] = {}
         self.depth, self.relative = 0.0, 0.0
         self.depth_at: dict[str, float] = {}
@@ -263,17 +262,16 @@ class _Monitor:
     def _separated(self, centre: tuple[float, float]) -> bool:
         """The separated test: the object's bounding circle (about its centre of mass
         ``centre``) lies outside the tools' (about the mean tool disk centre)."""
-        positions = [b.position for b in self.tools]
-        total = sum(self.counts)
-        cx = (sum(n * p[0] for n, p in zip(self.counts, positions, strict=True))
-              + self.local_sum[0]) / total
-        cy = (sum(n * p[1] for n, p in zip(self.counts, positions, strict=True))
-              + self.local_sum[1]) / total
-        if self.rigid:
+        if self.rigid:  # the formation moves as its first tool does
+            x, y = self.tools[0].position
+            cx = self.centroid[0] + x - self.start[0, 0]
+            cy = self.centroid[1] + y - self.start[0, 1]
             extent = self.extent
         else:
+            positions = np.array([b.position for b in self.tools])
             tools = self.tool_local.copy()
-            tools[:, :2] += np.array(positions)[self.tool_of]
+            tools[:, :2] += positions[self.tool_of]
+            cx, cy = tools[:, :2].mean(axis=0)
             extent = self._extent(np.array([cx, cy]), tools)
         return math.hypot(centre[0] - cx, centre[1] - cy) > extent + self.reach
 

@@ -12,6 +12,7 @@ import json
 import logging
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,9 @@ RESULTS_FILE = "results.json"
 
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
     """Run the task of ``cfg`` (the composed ``conf/eval/eval.yaml``); return its results, also
-    written to ``<paths.output_dir>/results.json``."""
+    written to ``<paths.output_dir>/results.json``, with ``run/wall_s`` (the task's wall time,
+    s) and ``run/num_threads`` (torch threads of this process)."""
+    started = time.perf_counter()
     num_threads = resolve_num_threads(cfg.num_threads)
     if num_threads is not None:
         torch.set_num_threads(num_threads)
@@ -48,6 +51,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     )
     context.out_dir.mkdir(parents=True, exist_ok=True)
     results = task.run(context)
+    results.update({"run/wall_s": time.perf_counter() - started,
+                    "run/num_threads": torch.get_num_threads()})
     path = context.out_dir / RESULTS_FILE
     path.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
     log.info("results: %s", path)

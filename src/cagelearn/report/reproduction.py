@@ -64,6 +64,9 @@ PAPER_ESCAPE_R: dict[str, float] = {"disk": -0.608, "clench": -0.462, "cone": -0
                                     "balloon_animal": -0.566, "hook": -0.599}
 """Fig. 17: Pearson r of the mean escape time and Q_cl per object."""
 
+PAPER_TRIALS = 100
+"""Sec. 8.3: shaking trials per configuration (``task=escape_full``'s default)."""
+
 PAPER_TABLE2: dict[str, dict[str, float]] = {
     "vae": {"cf_top1": 90.9, "cf_top5": 86.6, "cage_top1": 53.2, "qcl_top1": 5.05},
     "hausdorff": {"cf_top1": 75.5, "cf_top5": 75.2, "cage_top1": 33.6, "qcl_top1": 5.21},
@@ -120,6 +123,12 @@ def compute_text(runs: Sequence[Run]) -> str:
             f"{'/'.join(map(str, threads))} thread(s)")
 
 
+def eval_compute(results: dict[str, Any]) -> str:
+    """``"<m> min"`` of an eval task's ``run/wall_s`` (empty where it was not recorded)."""
+    wall = results.get("run/wall_s")
+    return "" if wall is None else f"{wall / 60:.0f} min wall"
+
+
 def verdict_of(verdicts: Sequence[tuple[str, str]]) -> str:
     """One verdict over ``(context, verdict)`` pairs: the common one, else ``"mixed: ..."``
     naming the contexts of each."""
@@ -152,6 +161,8 @@ def escape_rows(results: dict[str, Any], command: str) -> list[Row]:
     """One row per object of ``task=escape_full``'s results: r with its interval per test."""
     rows = []
     tests = results.get("escape_tests", ["hull"])
+    if results["trials"] != PAPER_TRIALS:  # the command that made these results
+        command = command.rstrip("`") + f" task.trials={results['trials']}`"
     for name, row in results["objects"].items():
         by_test = row.get("by_test", {tests[0]: row})
         cells, verdicts = [], []
@@ -164,7 +175,7 @@ def escape_rows(results: dict[str, Any], command: str) -> list[Row]:
                         f"r = {PAPER_ESCAPE_R.get(name, float('nan')):+.3f}",
                         "<br>".join(cells) + f" (n = {row['configs']} configurations, "
                         f"{results['trials']} trials each)",
-                        verdict_of(verdicts), command, results.get("compute", "")))
+                        verdict_of(verdicts), command, eval_compute(results)))
     return rows
 
 
@@ -198,7 +209,7 @@ def acquisition_rows(results: dict[str, Any], command: str) -> list[Row]:
         rows.append(Row(claim, "; ".join(p for _, p, _ in items),
                         "<br>".join(t for t, _, _ in items) + f" (bootstrap over n = {n} query "
                         "objects)", verdict_of([(t.split(":")[0], v) for t, _, v in items]),
-                        command, results.get("compute", "")))
+                        command, eval_compute(results)))
     return rows
 
 

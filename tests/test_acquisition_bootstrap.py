@@ -17,7 +17,13 @@ from cagelearn.acquisition.bootstrap import (
     table_intervals,
 )
 from cagelearn.acquisition.scoring import RATIO_COLUMNS, QueryScores, per_query, summarize
-from cagelearn.acquisition.tables import PARTIAL_NOTE, write_paired, write_table2
+from cagelearn.acquisition.tables import (
+    PARTIAL_NOTE,
+    read_per_query,
+    write_paired,
+    write_per_query,
+    write_table2,
+)
 from cagelearn.acquisition.transfer import CageOutcome
 
 
@@ -146,3 +152,16 @@ def test_cells_that_left_out_resamples_are_marked(tmp_path):
     text = md.read_text()
     assert "| 50.0 [25.0, 75.0] |" in text and "| 1.50 [1.50, 1.50]† |" in text
     assert text.rstrip().endswith(PARTIAL_NOTE)
+
+
+def test_per_query_sums_round_trip_exactly(tmp_path):
+    rng = np.random.default_rng(4)
+    per = {"vae": per_query(_scores(rng, 5)), "rerank": per_query(_scores(rng, 5, cf=False))}
+    ids = [f"q{i}" for i in range(5)]
+    queries, back = read_per_query(write_per_query(per, ids, tmp_path / "per_query.csv"))
+    assert queries == ids and list(back) == ["vae", "rerank"]
+    for name, columns in per.items():
+        assert list(back[name]) == list(columns) and set(columns) == set(RATIO_COLUMNS)
+        for key, (num, den) in columns.items():
+            np.testing.assert_array_equal(back[name][key][0], num)  # NaN where no cf
+            np.testing.assert_array_equal(back[name][key][1], den)

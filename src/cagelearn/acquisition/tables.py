@@ -8,7 +8,9 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from cagelearn.acquisition.bootstrap import Interval, Paired
+import numpy as np
+
+from cagelearn.acquisition.bootstrap import Interval, Paired, PerQuery
 
 TABLE2_COLUMNS: tuple[tuple[str, str], ...] = (
     ("cf_top1", "collision-free top 1 (%)"),
@@ -104,6 +106,40 @@ def write_paired(pairs: Sequence[Paired], stem: Path, note: str = "") -> list[Pa
     if any(_partial(p.difference) for p in pairs):
         note = f"{note} {PARTIAL_NOTE}".strip()
     return _write(stem, markdown_table(header, cells) + _note(note), keys, values)
+
+
+def write_per_query(rows: Mapping[str, PerQuery], queries: Sequence[str], path: Path) -> Path:
+    """Every row's per-query numerators and denominators of Table 2's ratio columns
+    (``scoring.per_query``) to the CSV ``path``, one line per row and query: ``row``, ``query``,
+    then ``<column>_num``, ``<column>_den`` per column; :func:`read_per_query` reads it back
+    exactly."""
+    columns = list(next(iter(rows.values())))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["row", "query", *(f"{c}_{part}" for c in columns
+                                           for part in ("num", "den"))])
+        for name, per in rows.items():
+            for i, query in enumerate(queries):
+                writer.writerow([name, query, *(repr(float(per[c][k][i])) for c in columns
+                                                for k in (0, 1))])
+    return path
+
+
+def read_per_query(path: Path) -> tuple[list[str], dict[str, PerQuery]]:
+    """The query ids (in order) and the rows of a :func:`write_per_query` file."""
+    with Path(path).open(newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        lines = list(reader)
+    columns = [key.removesuffix("_num") for key in header[2::2]]
+    names = list(dict.fromkeys(line[0] for line in lines))
+    queries = [line[1] for line in lines if line[0] == names[0]]
+    rows: dict[str, PerQuery] = {}
+    for name in names:
+        values = np.array([line[2:] for line in lines if line[0] == name], dtype=np.float64)
+        rows[name] = {c: (values[:, 2 * j], values[:, 2 * j + 1]) for j, c in enumerate(columns)}
+    return queries, rows
 
 
 PARTIAL_MARK = "†"

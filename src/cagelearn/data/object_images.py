@@ -2,8 +2,11 @@
 
 The objects are those of a dataset's object table, split train / val / test as the table says,
 rendered with :func:`cagelearn.render.render_object`; the training set can be enlarged with
-freshly generated library shapes (:func:`cagelearn.shapes.iter_library` of ``library_seed``,
-approximated by disks as the dataset generator does), which are never in val / test.
+freshly generated library shapes (:func:`cagelearn.shapes.library_shape` of ``library_seed``,
+under the procedural mix or the dataset's own, approximated by disks as the dataset generator
+does), which are never in val / test: their seed is not the dataset's, and a shape that is a
+val / test object in another pose or size (the same mesh, the same glyph:
+:func:`cagelearn.shapes.shape_key`) is skipped.
 
 Batches are images ``(B, 1, S, S)`` float32 in [0, 1]. After a batch reaches its device
 (:meth:`ObjectImageDataModule.on_after_batch_transfer`), training batches are augmented
@@ -15,7 +18,11 @@ all-white reconstructions. All randomness comes from ``seed``.
 
 from __future__ import annotations
 
+import hashlib
+import io
+import json
 import math
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -28,10 +35,11 @@ from tqdm import tqdm
 
 from cagelearn.data.composition import SPLITS
 from cagelearn.data.loaders import split_loader
+from cagelearn.data.schema import atomic_write_bytes
 from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
 from cagelearn.render import OBJECT_IMAGE_SIZE, render_object
-from cagelearn.shapes import iter_library
+from cagelearn.shapes import ShapeMix, library_shape, shape_key
 from cagelearn.validation import check_int
 
 AUGMENTATIONS = ("rotate", "quarter", "none")
@@ -40,6 +48,11 @@ symmetries of the square (quarter turns and mirrors); ``none``."""
 
 DEFAULT_LIBRARY_SEED = 1000
 """Seed of the extra library shapes: not a dataset seed, so they are not dataset objects."""
+
+LIBRARY_MIXES = ("procedural", "dataset")
+"""What the extra library shapes are drawn from: ``procedural`` (the procedural families and
+glyphs, no meshes: ``ShapeMix()``) or ``dataset`` (the dataset's own mix: its ``mesh_fraction``
+of mesh silhouettes, made by its ``mesh_slice``; needs ``cagelearn[meshes]``)."""
 
 
 def render_objects(disks: list[np.ndarray], size: int, desc: str) -> torch.Tensor:
@@ -50,13 +63,43 @@ def render_objects(disks: list[np.ndarray], size: int, desc: str) -> torch.Tenso
     return images
 
 
-def library_disks(n: int, seed: int, max_disks: int = 100) -> list[np.ndarray]:
-    """Disk unions ``(k, 3)`` of the first ``n`` library shapes of ``seed`` (``max_disks`` each)."""
-    shapes = iter_library(n, seed)
-    return [
-        approximate_by_disks(shape.polygon, max_disks=max_disks).disks
-        for shape in tqdm(shapes, total=n, desc="library shapes", leave=False, disable=n < 50)
-    ]
+def library_disks(n: int, seed: int, max_disks: int = 100, mix: ShapeMix | None = None,
+                  exclude: Collection[str] = ()) -> list[np.ndarray]:
+    """Disk unions ``(k, 3)`` (workspace units, ``max_disks`` each) of the first ``n`` library
+    shapes of ``seed`` under ``mix`` (default: procedural) whose :func:`shape_key` is not in
+    ``exclude``, in library order."""
+    disks: list[np.ndarray] = []
+    index = 0
+    with tqdm(total=n, desc="library shapes", leave=False, disable=n < 50) as bar:
+        while len(disks) < n:
+            shape = library_shape(seed, index, mix)
+            index += 1
+            if shape_key(shape.source) not in exclude:
+                disks.append(approximate_by_disks(shape.polygon, max_disks=max_disks).disks)
+                bar.update()
+    return disks
+
+
+def cached_library_disks(n: int, seed: int, max_disks: int, mix: ShapeMix,
+                         exclude: Collection[str], cache_dir: Path | None) -> list[np.ndarray]:
+    """:func:`library_disks`, kept in ``cache_dir`` (None: not cached) as one ``.npz`` per
+    argument set (the disks are exact float64: the images are those made without the cache).
+    Delete the folder after changing the shape library."""
+    if cache_dir is None:
+        return library_disks(n, seed, max_disks, mix, exclude)
+    key = json.dumps({"n": n, "seed": seed, "max_disks": max_disks,
+                      "mesh_fraction": mix.mesh_fraction, "mesh_slice": mix.mesh_slice,
+                      "exclude": sorted(exclude)}, sort_keys=True)
+    path = Path(cache_dir) / f"library-{hashlib.sha256(key.encode()).hexdigest()[:16]}.npz"
+    if path.is_file():
+        with np.load(path) as cached:
+            return np.split(cached["disks"], np.cumsum(cached["counts"])[:-1])
+    disks = library_disks(n, seed, max_disks, mix, exclude)
+    buffer = io.BytesIO()
+    np.savez(buffer, disks=np.concatenate(disks), counts=np.array([len(d) for d in disks]))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, buffer.getvalue())
+    return disks
 
 
 def invert_half(images: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -110,8 +153,12 @@ class ObjectImageDataModule(L.LightningDataModule):
         root: dataset folder (``manifest.json`` inside); its object table gives the objects and
             their split.
         library_shapes: extra training objects: the first this many library shapes of
-            ``library_seed`` (0: none). Making them costs ~25 ms each (disk approximation).
-        library_seed: seed of the extra shapes.
+            ``library_seed`` under ``library_mix`` that are no val / test object in another
+            pose or size (0: none). Making them costs ~30 ms each (disk approximation), a mesh
+            object ~0.1 s more (cached in ``cache_dir``).
+        library_seed: seed of the extra shapes; must differ from the dataset's seed.
+        library_mix: one of :data:`LIBRARY_MIXES`.
+        cache_dir: folder caching the extra shapes' disks (None: no cache).
         image_size: side of the images in pixels (the paper: 256; 0.25 units/px at 256).
         augmentation: training augmentation, one of :data:`AUGMENTATIONS`.
         invert: invert half of each batch (the paper); False: never.
@@ -126,6 +173,8 @@ class ObjectImageDataModule(L.LightningDataModule):
         root: str,
         library_shapes: int = 0,
         library_seed: int = DEFAULT_LIBRARY_SEED,
+        library_mix: str = "procedural",
+        cache_dir: str | None = None,
         image_size: int = OBJECT_IMAGE_SIZE,
         augmentation: str = "rotate",
         invert: bool = True,
@@ -137,9 +186,13 @@ class ObjectImageDataModule(L.LightningDataModule):
         super().__init__()
         if augmentation not in AUGMENTATIONS:
             raise ValueError(f"augmentation must be one of {AUGMENTATIONS}, got {augmentation!r}")
+        if library_mix not in LIBRARY_MIXES:
+            raise ValueError(f"library_mix must be one of {LIBRARY_MIXES}, got {library_mix!r}")
         self.root = Path(root)
         self.library_shapes = check_int("library_shapes", library_shapes, 0)
         self.library_seed = check_int("library_seed", library_seed, 0)
+        self.library_mix = library_mix
+        self.cache_dir = None if cache_dir is None else Path(cache_dir)
         self.image_size = check_int("image_size", image_size, 1)
         self.augmentation = augmentation
         self.invert = bool(invert)
@@ -156,7 +209,6 @@ class ObjectImageDataModule(L.LightningDataModule):
         if self.images:
             return
         store = DatasetStore.open(self.root)
-        max_disks = int(store.manifest.params.get("max_disks", 100))
         images, counts = {}, {}
         for split in SPLITS:
             disks = [rec.disks for rec in store.objects if rec.split == split]
@@ -164,7 +216,7 @@ class ObjectImageDataModule(L.LightningDataModule):
                 raise ValueError(f"{self.root}: the object table has no {split!r} object")
             counts[split] = {"dataset_objects": len(disks), "library_shapes": 0}
             if split == "train" and self.library_shapes:
-                disks += library_disks(self.library_shapes, self.library_seed, max_disks)
+                disks += self._library_disks(store)
                 counts[split]["library_shapes"] = self.library_shapes
             images[split] = render_objects(disks, self.image_size, f"rendering {split}")
         if images["train"].shape[0] < self.batch_size:
@@ -173,6 +225,20 @@ class ObjectImageDataModule(L.LightningDataModule):
                 f"batch_size {self.batch_size}"
             )
         self.images, self._counts = images, counts
+
+    def _library_disks(self, store: DatasetStore) -> list[np.ndarray]:
+        """The extra training shapes (``library_shapes`` of them) for the dataset ``store``."""
+        params = store.manifest.params
+        if self.library_seed == int(params["seed"]):
+            raise ValueError(f"library_seed {self.library_seed} is the seed of {self.root}: its "
+                             "library shapes are the dataset's own objects and query top-ups")
+        mix = (ShapeMix(float(params.get("mesh_fraction", 0.0)),
+                        str(params.get("mesh_slice", "projection")))
+               if self.library_mix == "dataset" else ShapeMix())
+        keys = (shape_key(rec.source) for rec in store.objects if rec.split != "train")
+        held = {key for key in keys if key is not None}
+        return cached_library_disks(self.library_shapes, self.library_seed,
+                                    int(params.get("max_disks", 100)), mix, held, self.cache_dir)
 
     def _loader(self, split: str) -> DataLoader:
         self.setup()
@@ -210,7 +276,7 @@ class ObjectImageDataModule(L.LightningDataModule):
         out: dict[str, Any] = {
             "root": str(self.root), "image_size": self.image_size,
             "augmentation": self.augmentation, "invert": self.invert,
-            "library_seed": self.library_seed,
+            "library_seed": self.library_seed, "library_mix": self.library_mix,
         }
         for split in SPLITS:
             out[split] = {"images": int(self.images[split].shape[0]), **self._counts[split]}

@@ -40,7 +40,12 @@ from cagelearn.acquisition.scoring import (
     score_retrieval,
     summarize,
 )
-from cagelearn.acquisition.tables import column_digits, write_paired, write_table2
+from cagelearn.acquisition.tables import (
+    column_digits,
+    write_paired,
+    write_per_query,
+    write_table2,
+)
 from cagelearn.acquisition.transfer import CageOutcome, collision_free, judge, tool_disk_list
 from cagelearn.acquisition.views import DEFAULT_ROTATIONS, QueryViews, query_views
 from cagelearn.checkpoints import load_encoder
@@ -319,7 +324,7 @@ class AcquisitionTask:
                                          found[row] if row in found else found[self.rerank_metric],
                                          scores[row][-1]) for row in rows]
         table = {row: summarize(scores[row]) for row in rows}
-        result, files = self._bootstrap(table, scores, context)
+        result, files = self._bootstrap(table, scores, [q.id for q in queries], context)
         files.append(save_figure(fig18(figure_rows, known, self.top_objects),
                                  context.out_dir / "acquisition_fig18.png"))
         log.info("Table 2 (%d queries, %d known objects):\n%s", len(queries), len(known),
@@ -340,11 +345,11 @@ class AcquisitionTask:
         }
 
     def _bootstrap(self, table: dict[str, dict[str, float]],
-                   scores: dict[str, list[QueryScores]], context: EvalContext
-                   ) -> tuple[dict[str, Any], list[Path]]:
+                   scores: dict[str, list[QueryScores]], query_ids: list[str],
+                   context: EvalContext) -> tuple[dict[str, Any], list[Path]]:
         """Table 2 with bootstrap intervals over the queries and the paired differences of
-        ``compare`` (docs/acquisition.md), written beside it; their ``results.json`` entries
-        and the files (Table 2's Markdown first)."""
+        ``compare`` (docs/acquisition.md), written beside it with the per-query sums they
+        resample; their ``results.json`` entries and the files (Table 2's Markdown first)."""
         per = {row: per_query(row_scores) for row, row_scores in scores.items()}
         n = len(next(iter(scores.values())))
         seed = [context.seed, BOOTSTRAP_STREAM]
@@ -360,6 +365,8 @@ class AcquisitionTask:
                 f"Cells: a − b [low, high], the {level} paired percentile bootstrap interval "
                 f"over the {n} novel queries (both rows on the same resamples); resolved: the "
                 "interval excludes 0."))
+        files.append(write_per_query(per, query_ids,
+                                     context.out_dir / "acquisition_table2_per_query.csv"))
         result = {
             "bootstrap": {"unit": "novel query", "method": "percentile",
                           "n_resamples": self.n_resamples, "confidence": self.confidence,

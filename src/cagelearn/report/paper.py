@@ -27,12 +27,12 @@ MASK_OBJECTS_ALL = {"pc_general": 1000, "pc_band": 617}
 """The paper's largest training sets of Table 1 (our ``"all"`` row stands beside them)."""
 
 CLEARANCE_OBJECTS_FINDINGS = (
-    "Paper, Fig. 12 (no numbers in the text): the MSE falls quickly as training objects are added; "
-    "multi-res beats single-res on PC-general only from ~1000 objects on; on PC-band (617 "
-    "objects) single-res is as good."
+    "Paper, Fig. 12 (no numbers in the text): the MSE falls quickly as training objects are "
+    "added; multi-res beats single-res on PC-general only from ~1000 objects on; on PC-band "
+    "(617 objects) single-res is as good."
 )
 
 CLEARANCE_INTERVALS_FINDINGS = (
-    "Paper, Fig. 13 (no numbers in the text): for the final CageClearanceNN the error is largest at "
-    "low Q_cl."
+    "Paper, Fig. 13 (no numbers in the text): for the final CageClearanceNN the error is "
+    "largest at low Q_cl."
 )

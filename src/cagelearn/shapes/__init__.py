@@ -13,6 +13,7 @@ from cagelearn.shapes.library import (
     generate_library,
     iter_library,
     library_shape,
+    shape_key,
 )
 from cagelearn.shapes.named import NAMED_SHAPES, named_shape
 from cagelearn.shapes.record import (
@@ -41,4 +42,5 @@ __all__ = [
     "normalize_polygon",
     "shape_from_image",
     "shape_from_polygon",
+    "shape_key",
 ]

@@ -128,6 +128,19 @@ def library_shape(seed: int, index: int, mix: ShapeMix | None = None) -> ShapeRe
     )
 
 
+def shape_key(source: str) -> str | None:
+    """What two library objects share when they are one shape in other poses or sizes, from a
+    record's ``source``: ``"mesh:<file>"`` for a mesh object (any resting pose of that mesh),
+    ``"font:<font>:glyph '<c>'"`` for a glyph; None for a procedural shape (its parameters are
+    continuous: no two draws coincide)."""
+    kind = source.split(":", 1)[0]
+    if kind == "mesh":
+        return ":".join(source.split(":", 2)[:2])
+    if kind == "font":
+        return source.rsplit(" rotation=", 1)[0]
+    return None
+
+
 def iter_library(n: int, seed: int, mix: ShapeMix | None = None) -> Iterator[ShapeRecord]:
     """Objects ``0 .. n - 1`` of the library of ``seed`` under ``mix``, made as iterated."""
     n, seed = as_natural(n, "n"), as_natural(seed, "seed")

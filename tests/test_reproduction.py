@@ -46,7 +46,7 @@ def test_page_gathers_sweep_escape_and_acquisition_verdicts(tmp_path):
     rows = {r["finding"]: r for r in summary["rows"]}
     row = rows[CAGE_RATIO_CLAIM]
     assert row["verdict"] == f"mixed: {HOLDS} (cage ratio 10%); {INCONCLUSIVE} (cage ratio 20%)"
-    assert row["compute"] == "12 runs, 2.0 run-hours at 1 thread(s)"
+    assert row["compute"] == "12 of 24 runs, 2.0 run-hours at 1 thread(s)"  # conf/sweep's grid
     clench = rows["escape time falls as Q_cl rises: clench (Fig. 17)"]
     assert clench["verdict"] == f"mixed: {HOLDS} (separated test); {DOES_NOT_HOLD} (hull test)"
     assert clench["paper"] == "r = -0.462"

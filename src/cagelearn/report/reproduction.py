@@ -19,12 +19,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import yaml
 
 from cagelearn.report import sweeps as sweep_reports
 from cagelearn.report.__main__ import write_report
@@ -114,12 +117,25 @@ def sweep_command(name: str, scale: str) -> str:
             "hydra/launcher=joblib hydra.launcher.n_jobs=2`")
 
 
-def compute_text(runs: Sequence[Run]) -> str:
-    """``"<n> runs, <h> h"``: the runs' wall time (``perf/wall_s``, summed; two ran side by
-    side) and their torch threads."""
+def planned_runs(name: str, seeds: int = 3, conf_dir: Path = Path("conf/sweep")) -> int | None:
+    """The runs of sweep ``name`` at ``seeds`` seeds: the product of its grid's axes in
+    ``conf/sweep/<name>.yaml`` (times ``seeds`` unless the grid sweeps ``seed`` itself); None
+    where the file is not there."""
+    path = conf_dir / f"{name}.yaml"
+    if not path.is_file():
+        return None
+    params = yaml.safe_load(path.read_text())["hydra"]["sweeper"]["params"]
+    runs = math.prod(len(str(v).split(",")) for v in params.values())
+    return runs if "seed" in params else runs * seeds
+
+
+def compute_text(runs: Sequence[Run], planned: int | None = None) -> str:
+    """``"<n> [of <planned>] runs, <h> run-hours at <t> thread(s)"``: the runs' wall time
+    (``perf/wall_s``, summed; two ran side by side) and their torch threads."""
     seconds = sum(float(r.metrics.get("perf/wall_s") or 0.0) for r in runs)
     threads = sorted({int(r.metrics.get("run/num_threads", 0)) for r in runs})
-    return (f"{len(runs)} runs, {seconds / 3600:.1f} run-hours at "
+    done = f"{len(runs)}" if planned is None else f"{len(runs)} of {planned}"
+    return (f"{done} runs, {seconds / 3600:.1f} run-hours at "
             f"{'/'.join(map(str, threads))} thread(s)")
 
 
@@ -231,7 +247,7 @@ def build(runs_dir: Path, results_dir: Path, scale: str) -> tuple[str, dict[str,
         archive = runs_dir / f"sweep_{name}" / scale
         command = sweep_command(name, scale)
         try:
-            runs, unfinished = read_sweep(archive)
+            runs, _ = read_sweep(archive)
         except (FileNotFoundError, ValueError):
             missing.append(f"sweep `{name}`: {command}")
             continue
@@ -241,8 +257,7 @@ def build(runs_dir: Path, results_dir: Path, scale: str) -> tuple[str, dict[str,
             threads_text = sweep_reports.threads(runs).notes
             continue
         rows += sweep_rows(sweep_reports.SWEEPS[name](runs).findings, command,
-                           compute_text(runs) + (f", {len(unfinished)} unfinished"
-                                                 if unfinished else ""))
+                           compute_text(runs, planned_runs(name)))
     for stem, command, make in (
             ("escape_full", "`python eval.py task=escape_full task.workers=2`", escape_rows),
             ("acquisition", "`python eval.py task=acquisition data_root=outputs/datasets/"

@@ -67,6 +67,15 @@ PAPER_ESCAPE_R: dict[str, float] = {"disk": -0.608, "clench": -0.462, "cone": -0
                                     "balloon_animal": -0.566, "hook": -0.599}
 """Fig. 17: Pearson r of the mean escape time and Q_cl per object."""
 
+ESCAPE_CLAIM = "escape time falls as Q_cl rises"
+ESCAPE_NOTE = (
+    "Escape: `hull` is our reading of the paper's escape test (the object's centre of mass "
+    "outside the convex hull of the tool disk centres), `separated` asks the object to get "
+    "clear of the tools. Each carries a confound (the hull test fires early when a claw wraps "
+    "a tool; the separated test takes longer for wide formations, which have the larger Q_cl), "
+    "and complete cages escape in 1.6-25 % of the trials under the separated test: see "
+    "[eval_pipeline_tasks.md](../eval_pipeline_tasks.md#both-escape-tests-at-the-papers-size).")
+
 PAPER_TRIALS = 100
 """Sec. 8.3: shaking trials per configuration (``task=escape_full``'s default)."""
 
@@ -118,15 +127,14 @@ def sweep_command(name: str, scale: str) -> str:
 
 
 def planned_runs(name: str, seeds: int = 3, conf_dir: Path = Path("conf/sweep")) -> int | None:
-    """The runs of sweep ``name`` at ``seeds`` seeds: the product of its grid's axes in
-    ``conf/sweep/<name>.yaml`` (times ``seeds`` unless the grid sweeps ``seed`` itself); None
-    where the file is not there."""
+    """The runs of sweep ``name`` at ``seeds`` seeds (:func:`sweep_command`'s ``seed=0,1,2``
+    replaces the grid's own seeds): the product of the other axes of its grid in
+    ``conf/sweep/<name>.yaml`` times ``seeds``; None where the file is not there."""
     path = conf_dir / f"{name}.yaml"
     if not path.is_file():
         return None
     params = yaml.safe_load(path.read_text())["hydra"]["sweeper"]["params"]
-    runs = math.prod(len(str(v).split(",")) for v in params.values())
-    return runs if "seed" in params else runs * seeds
+    return seeds * math.prod(len(str(v).split(",")) for k, v in params.items() if k != "seed")
 
 
 def compute_text(runs: Sequence[Run], planned: int | None = None) -> str:
@@ -187,7 +195,7 @@ def escape_rows(results: dict[str, Any], command: str) -> list[Row]:
             cells.append(f"{test}: r = {r:+.2f} [{ci[0]:+.2f}, {ci[1]:+.2f}]")
             verdicts.append((f"{test} test", HOLDS if ci[1] < 0 else DOES_NOT_HOLD
                              if ci[0] > 0 else INCONCLUSIVE))
-        rows.append(Row(f"escape time falls as Q_cl rises: {name} (Fig. 17)",
+        rows.append(Row(f"{ESCAPE_CLAIM}: {name} (Fig. 17)",
                         f"r = {PAPER_ESCAPE_R.get(name, float('nan')):+.3f}",
                         "<br>".join(cells) + f" (n = {row['configs']} configurations, "
                         f"{results['trials']} trials each)",
@@ -275,6 +283,8 @@ def build(runs_dir: Path, results_dir: Path, scale: str) -> tuple[str, dict[str,
              "Sweep intervals: Student t over seeds; escape: Fisher z over configurations; "
              "acquisition: paired percentile bootstrap over query objects.", "",
              *_table(rows)]
+    if any(r.finding.startswith(ESCAPE_CLAIM) for r in rows):
+        lines += ["", ESCAPE_NOTE]
     if reports:
         lines += ["", "Each sweep's tables, figure and every finding: " + ", ".join(reports)
                   + "."]

@@ -141,7 +141,9 @@ def test_escape_check_task_runs_through_eval(tmp_path):
     results = run_eval("escape_check", out, None, "task.n_configs=5", "task.trials=2",
                        "task.t_max=1.0", "task.rrt_configs=2", "task.rrt_iterations=300",
                        "task.fastest=2", "task.workers=1", "task.knob_substeps=10")
+    run = {k: results.pop(k) for k in ("run/wall_s", "run/num_threads")}  # eval.py's record
     assert json.loads((out / "escape_check.json").read_text()) == results
+    assert run["run/num_threads"] >= 1 and run["run/wall_s"] > 0
     row = results["objects"]["clench"]
     assert row["configs"] == 5 and np.array(row["per_trial"]["escape_s_hull"]).shape == (5, 2)
     for test in ("hull", "separated", "separated_all"):

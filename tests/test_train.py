@@ -144,7 +144,7 @@ def test_same_seed_gives_the_same_run(tmp_path):
     runs = [run_train(tmp_path / name, "debug=limit", "model=singleres", *TINY) for name in "ab"]
     for run in runs:
         run.pop("best_model_path")
-        for timing in ("perf/train_samples_per_s", "perf/data_wait_fraction"):
+        for timing in [k for k in run if k.startswith("perf/")]:
             run.pop(timing)  # wall-clock figures
     assert runs[0] == runs[1]
     other = run_train(tmp_path / "c", "debug=limit", "model=singleres", *TINY, "seed=1")

@@ -168,9 +168,11 @@ class EscapeTask:
         self.sample_batch, self.max_samples = sample_batch, max_samples
         self.use_pipeline, self.setting = use_pipeline, setting
 
-    def run(self, context: EvalContext) -> dict[str, Any]:
-        objects = named_objects(self.objects, context.seed)
-        cages = [find_cages(obj, self.n_configs, np.random.default_rng([context.seed, o]),
+    def _objects_and_cages(self, seed: int) -> tuple[list[NamedObject], list[CageSet]]:
+        """The named objects and their C_cage configurations (object ``o`` drawn from
+        ``default_rng([seed, o])``); ``ValueError`` for an object with fewer than 2."""
+        objects = named_objects(self.objects, seed)
+        cages = [find_cages(obj, self.n_configs, np.random.default_rng([seed, o]),
                             self.sample_batch, self.max_samples, self.require_inside)
                  for o, obj in enumerate(tqdm(objects, desc="finding cages", unit="object"))]
         for obj, cage in zip(objects, cages, strict=True):
@@ -178,6 +180,10 @@ class EscapeTask:
                 raise ValueError(f"object {obj.name!r}: {len(cage.tools)} usable C_cage "
                                  f"configurations in {cage.sampled} samples; raise "
                                  "task.max_samples or choose another object")
+        return objects, cages
+
+    def run(self, context: EvalContext) -> dict[str, Any]:
+        objects, cages = self._objects_and_cages(context.seed)
         worker = functools.partial(_trials, tests=self.tests)
         times = self._simulate(objects, cages, context.seed, worker=worker)  # (C, trials, T)
         q_net = self._predicted_q(context, objects, cages) if self.use_pipeline else None

@@ -55,11 +55,10 @@ from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.escape import (
     CageSet,
     EscapeTask,
-    find_cages,
     pearson,
     pearson_interval,
 )
-from cagelearn.evaluation.scenes import NamedObject, named_objects
+from cagelearn.evaluation.scenes import NamedObject
 from cagelearn.geometry import Disks
 from cagelearn.plotting.io import save_figure
 from cagelearn.plotting.scene import draw_disks, draw_scene
@@ -303,14 +302,7 @@ class EscapeCheckTask(EscapeTask):
         self.knob = dataclasses.replace(self.params, **changes) if changes else None
 
     def run(self, context: EvalContext) -> dict[str, Any]:
-        objects = named_objects(self.objects, context.seed)
-        cages = [find_cages(obj, self.n_configs, np.random.default_rng([context.seed, o]),
-                            self.sample_batch, self.max_samples, self.require_inside)
-                 for o, obj in enumerate(tqdm(objects, desc="finding cages", unit="object"))]
-        for obj, cage in zip(objects, cages, strict=True):
-            if len(cage.tools) < 2:
-                raise ValueError(f"object {obj.name!r}: {len(cage.tools)} C_cage configurations "
-                                 f"in {cage.sampled} samples; raise task.max_samples")
+        objects, cages = self._objects_and_cages(context.seed)
         rows = self._simulate(objects, cages, context.seed, worker=_check_trials)
         knob_rows = (None if self.knob is None else
                      self._simulate(objects, cages, context.seed, worker=_check_trials,

@@ -25,7 +25,7 @@ import hydra
 import lightning
 import torch
 from hydra.utils import instantiate
-from lightning.pytorch.callbacks import EarlyStopping
+from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import Logger, TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 
@@ -47,6 +47,12 @@ def instantiate_all(cfg: DictConfig | None) -> list[Any]:
     if cfg is None:
         return []
     return [instantiate(node) for node in cfg.values() if node is not None and "_target_" in node]
+
+
+def best_checkpoint(callbacks: list[Any]) -> ModelCheckpoint | None:
+    """The callback that keeps the best checkpoint on the monitored metric (not the one of
+    ``last.ckpt``); None without one."""
+    return next((c for c in callbacks if isinstance(c, ModelCheckpoint) and c.monitor), None)
 
 
 def log_run_info(loggers: list[Logger], cfg: DictConfig, data_summary: dict[str, Any]) -> None:
@@ -151,7 +157,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     data_summary = datamodule.summary()  # sets the DataModule up (once)
     log.info("data: %s", json.dumps(data_summary, sort_keys=True))
     log_run_info(trainer.loggers, cfg, data_summary)
-    checkpoint = trainer.checkpoint_callback
+    checkpoint = best_checkpoint(callbacks)
     best_score, early_stopped = None, False
     if cfg.train:
         trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
@@ -166,7 +172,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         if not cfg.train:
             test_ckpt = ckpt_path
         elif best_path:
-            test_ckpt = "best"
+            test_ckpt = best_path
         else:
             log.warning("no best checkpoint was saved: testing the current weights")
             test_ckpt = None

@@ -27,6 +27,7 @@ from cagelearn.data.composition import (
     subset_objects,
 )
 from cagelearn.data.datamodule import CageDataModule
+from cagelearn.data.loaders import split_loader
 from cagelearn.data.torch_dataset import CageDataset
 from cagelearn.datasets import SHIPPED_DATASETS
 
@@ -319,3 +320,62 @@ def test_worker_loader_gives_the_same_batches():
     assert loader.persistent_workers
     for (xa, ya), (xb, yb) in zip(serial.train_dataloader(), loader, strict=True):
         assert torch.equal(xa, xb) and torch.equal(ya["q_cl"], yb["q_cl"])
+
+
+def _batches(loader, n: int | None = None) -> list[list[int]]:
+    """The first ``n`` batches (all when None) of a loader of ``range`` items, as lists."""
+    out = []
+    for batch in loader:
+        if n is not None and len(out) == n:
+            break
+        out.append(batch.tolist())
+    return out
+
+
+@pytest.mark.parametrize("drop_last", [False, True])
+def test_the_training_order_is_torchs_seeded_shuffle(drop_last):
+    """A run that is never resumed sees the batches of ``DataLoader(shuffle=True)`` on the
+    seeded generator, epoch after epoch, whole or cut short: runs made before the resumable
+    sampler keep their numbers."""
+    data = torch.arange(50)
+    ours = split_loader(data, 8, True, seed=3, drop_last=drop_last)
+    torchs = torch.utils.data.DataLoader(data, 8, shuffle=True, drop_last=drop_last,
+                                         generator=torch.Generator().manual_seed(3))
+    for n in (None, 2, None, 3):  # whole passes and passes cut short, as limit_train_batches
+        assert _batches(ours, n) == _batches(torchs, n)
+
+
+@pytest.mark.parametrize(("epoch", "done"), [(0, 2), (1, 0), (1, 4), (1, 7), (2, 6)])
+def test_a_loaded_sampler_state_resumes_the_pass(epoch, done):
+    """Stop after ``done`` batches (of 7) of epoch ``epoch`` and load the state into a new
+    loader: it gives the rest of that pass and the next pass of a loader never stopped."""
+    data, steps = torch.arange(50), [0]
+    never_stopped = split_loader(data, 8, True, seed=5)
+    passes = []
+    for e in range(epoch + 2):
+        never_stopped.sampler.set_epoch(e)
+        passes.append(_batches(never_stopped))
+    stopped = split_loader(data, 8, True, seed=5, steps=lambda: steps[0])
+    for e in range(epoch):
+        stopped.sampler.set_epoch(e)
+        steps[0] += len(_batches(stopped))
+    stopped.sampler.set_epoch(epoch)
+    steps[0] += len(_batches(stopped, done))
+    resumed = split_loader(data, 8, True, seed=5, steps=lambda: steps[0])
+    resumed.load_state_dict(stopped.state_dict())
+    resumed.sampler.set_epoch(epoch)
+    assert _batches(resumed) == passes[epoch][done:]
+    resumed.sampler.set_epoch(epoch + 1)
+    assert _batches(resumed) == passes[epoch + 1]
+
+
+def test_a_sampler_state_of_a_later_epoch_is_refused():
+    data, steps = torch.arange(20), [0]
+    loader = split_loader(data, 4, True, seed=0, steps=lambda: steps[0])
+    for e in range(3):
+        loader.sampler.set_epoch(e)
+        _batches(loader, 1)
+    other = split_loader(data, 4, True, seed=0, steps=lambda: steps[0])
+    other.load_state_dict(loader.state_dict())
+    with pytest.raises(ValueError, match="loader state is of epoch 2, after the epoch 1"):
+        other.sampler.set_epoch(1)

@@ -13,7 +13,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import lightning
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -182,6 +184,73 @@ def test_limited_run_logs_to_tensorboard_and_resumes_exactly(tmp_path):
     )
     assert resumed["global_step"] == 6
     assert scalar_steps(second, "train/loss_step") == [3, 4, 5]  # continues, not from step 0
+
+
+class CrashAfterStep(lightning.Callback):
+    """Fails a fit as a kill would: before the batch after ``step`` optimizer steps (the
+    checkpoints written until then stay)."""
+
+    def __init__(self, step: int) -> None:
+        self.step = step
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
+        if trainer.global_step == self.step:
+            raise RuntimeError(f"killed after step {self.step}")
+
+
+def without_timings(metrics: dict) -> dict:
+    """A run's numbers, less its wall-clock figures and its paths."""
+    return {k: v for k, v in metrics.items()
+            if not k.startswith("perf/") and k != "best_model_path"}
+
+
+RESUME_CASES = {
+    # (overrides, validate every, kill after, steps): the steps a multiple of the validation
+    # interval, so that the last checkpoint, compared below, holds the weights of the last step
+    # a later epoch, mid-pass, epochs cut by limit_train_batches: killed after step 6 of 12
+    "mid_epoch": (["model=singleres", *TINY, "trainer.limit_train_batches=4"], 3, 6, 12),
+    # killed at an epoch's end (val and checkpoint after step 8 = 2 epochs of 4 batches)
+    "epoch_end": (["model=singleres", *TINY, "trainer.limit_train_batches=4"], 4, 8, 12),
+    # whole epochs (nothing limits the passes: 9 batches, the last short); killed in the second
+    "whole_epochs": (["model=singleres", "data.n_objects=1", "data.batch_size=128",
+                      "model.width=4", "trainer.limit_train_batches=1.0"], 4, 12, 20),
+    # the VAE: dropout, sampling and augmentation draw random numbers at every step
+    "vae": (["model=vae", "data.library_shapes=0", "data.batch_size=8", "model.width=2",
+             "model.max_channels=8", "model.fc_dim=32", "trainer.limit_train_batches=5"],
+            3, 6, 9),
+}
+
+
+@pytest.mark.parametrize("case", sorted(RESUME_CASES))
+def test_a_killed_run_resumes_to_the_numbers_of_one_never_killed(tmp_path, monkeypatch, case):
+    """Kill a run after a checkpoint, resume it (``resume=true``): its numbers are those of the
+    same run never killed, bit for bit (the loader's order, the augmentation generator and
+    torch's global random state are in the checkpoint)."""
+    overrides, every, kill_at, steps = RESUME_CASES[case]
+    common = [*overrides, "debug=limit", "trainer.max_epochs=-1", f"++trainer.max_steps={steps}",
+              f"++trainer.val_check_interval={every}", "++trainer.check_val_every_n_epoch=null",
+              "callbacks.early_stopping=null", "calibrate=false", "resume=true"]
+    never_killed = run_train(tmp_path / "whole", *common)
+    assert never_killed["global_step"] == steps
+    original = train_module.instantiate_all
+
+    def with_kill(group):  # the callbacks group gains the kill
+        made = original(group)
+        return [*made, CrashAfterStep(kill_at)] if group and "model_checkpoint" in group else made
+
+    monkeypatch.setattr(train_module, "instantiate_all", with_kill)
+    killed = tmp_path / "killed"
+    with pytest.raises(RuntimeError, match=f"killed after step {kill_at}"):
+        run_train(killed, *common)
+    last = torch.load(killed / "checkpoints" / "last.ckpt", weights_only=True)
+    assert last["global_step"] == kill_at  # the latest validation's, not the best's
+    monkeypatch.setattr(train_module, "instantiate_all", original)
+    resumed = run_train(killed, *common)
+    assert without_timings(resumed) == without_timings(never_killed)
+    weights = [torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
+               for run in (tmp_path / "whole", killed)]  # the test metrics are the best's
+    assert weights[0].keys() == weights[1].keys()
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
 
 
 def test_resume_rejects_a_checkpoint_of_the_other_task(tmp_path):

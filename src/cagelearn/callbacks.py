@@ -1,4 +1,5 @@
-"""Lightning callbacks of cagelearn: end-to-end training throughput and loader starvation."""
+"""Lightning callbacks of cagelearn: end-to-end training throughput and loader starvation; the
+global random state in checkpoints."""
 
 from __future__ import annotations
 
@@ -78,3 +79,30 @@ class TrainingThroughput(L.Callback):
             "perf/train_samples_per_s": totals["samples"] / elapsed,
             "perf/data_wait_fraction": totals["wait"] / elapsed,
         }
+
+
+class RandomState(L.Callback):
+    """Puts torch's global random state (the CPU's, and CUDA's once initialised) in every
+    checkpoint and gives it back when a fit resumes, at the start of training (after the
+    sanity check), so that dropout and the VAE's sampling in a resumed run draw what they drew
+    in the run it resumes."""
+
+    def __init__(self) -> None:
+        self._loaded: dict[str, Any] | None = None
+
+    def state_dict(self) -> dict[str, Any]:
+        state: dict[str, Any] = {"cpu": torch.get_rng_state()}
+        if torch.cuda.is_available() and torch.cuda.is_initialized():
+            state["cuda"] = torch.cuda.get_rng_state_all()
+        return state
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        self._loaded = state_dict
+
+    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        loaded, self._loaded = self._loaded, None
+        if loaded is None:
+            return
+        torch.set_rng_state(loaded["cpu"])
+        if "cuda" in loaded and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(loaded["cuda"])

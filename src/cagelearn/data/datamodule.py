@@ -32,7 +32,7 @@ from cagelearn.data.composition import (
     oversampled_train,
     subset_objects,
 )
-from cagelearn.data.loaders import split_loader
+from cagelearn.data.loaders import split_loader, trainer_steps
 from cagelearn.data.schema import LABELLER_CODES
 from cagelearn.data.store import DatasetStore
 from cagelearn.data.torch_dataset import CageDataset
@@ -144,12 +144,15 @@ class CageDataModule(L.LightningDataModule):
 
     def _loader(self, split: str) -> DataLoader:
         self.setup()
-        return split_loader(self.datasets[split], self.batch_size, split == "train", self.seed,
+        return split_loader(self.datasets[split], self.batch_size, False, self.seed,
                             self.num_workers, self.pin_memory)
 
     def train_dataloader(self) -> DataLoader:
-        """Shuffled (seeded by ``seed``) batches of the training set."""
-        return self._loader("train")
+        """Shuffled (seeded by ``seed``) batches of the training set; a resumed fit goes on
+        with the batches of the run it resumes (``loaders.ResumableLoader``)."""
+        self.setup()
+        return split_loader(self.datasets["train"], self.batch_size, True, self.seed,
+                            self.num_workers, self.pin_memory, steps=trainer_steps(self))
 
     def val_dataloader(self) -> DataLoader:
         """Batches of the validation set, in set order."""

@@ -34,7 +34,7 @@ from torch.utils.data import DataLoader
 from tqdm import tqdm
 
 from cagelearn.data.composition import SPLITS
-from cagelearn.data.loaders import split_loader
+from cagelearn.data.loaders import split_loader, trainer_steps
 from cagelearn.data.schema import atomic_write_bytes
 from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
@@ -242,14 +242,25 @@ class ObjectImageDataModule(L.LightningDataModule):
 
     def _loader(self, split: str) -> DataLoader:
         self.setup()
-        return split_loader(  # drop_last: BatchNorm needs more than one image per batch
-            self.images[split], self.batch_size, split == "train", self.seed, self.num_workers,
-            self.pin_memory, drop_last=True,
-        )
+        return split_loader(self.images[split], self.batch_size, False, self.seed,
+                            self.num_workers, self.pin_memory)
 
     def train_dataloader(self) -> DataLoader:
-        """Shuffled (seeded) batches of the training images, not yet augmented or inverted."""
-        return self._loader("train")
+        """Shuffled (seeded) batches of the training images, not yet augmented or inverted; a
+        resumed fit goes on with the batches of the run it resumes."""
+        self.setup()
+        return split_loader(  # drop_last: BatchNorm needs more than one image per batch
+            self.images["train"], self.batch_size, True, self.seed, self.num_workers,
+            self.pin_memory, drop_last=True, steps=trainer_steps(self))
+
+    def state_dict(self) -> dict[str, Any]:
+        """Lightning hook: the augmentation generator's state, in every checkpoint."""
+        return {"augmentation": self._generator.get_state()}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """Lightning hook, on resuming: the augmentation generator as it was."""
+        if "augmentation" in state_dict:
+            self._generator.set_state(state_dict["augmentation"])
 
     def val_dataloader(self) -> DataLoader:
         return self._loader("val")

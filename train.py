@@ -29,7 +29,7 @@ from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import Logger, TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 
-from cagelearn.callbacks import TrainingThroughput
+from cagelearn.callbacks import RandomState, TrainingThroughput
 from cagelearn.checkpoints import read_checkpoint, store_calibration
 from cagelearn.runtime import resolve_num_threads
 
@@ -47,6 +47,20 @@ def instantiate_all(cfg: DictConfig | None) -> list[Any]:
     if cfg is None:
         return []
     return [instantiate(node) for node in cfg.values() if node is not None and "_target_" in node]
+
+
+def with_exact_resume(callbacks: list[Any]) -> list[Any]:
+    """``callbacks`` and what an exact resume needs besides (wiring, not a knob of the config,
+    so configs of runs made before stay the same): torch's global random state in every
+    checkpoint (:class:`RandomState`) and, where a checkpoint callback keeps ``last.ckpt``,
+    one that writes it at every validation (Lightning's ``save_last`` writes it only when the
+    monitored best improves, so a killed run would resume from its best step)."""
+    extra: list[Any] = [RandomState()]
+    keeping_last = [c for c in callbacks if isinstance(c, ModelCheckpoint) and c.save_last]
+    if keeping_last:
+        extra.append(ModelCheckpoint(dirpath=keeping_last[0].dirpath, filename="last",
+                                     monitor=None, save_top_k=1, enable_version_counter=False))
+    return [*callbacks, *extra]
 
 
 def best_checkpoint(callbacks: list[Any]) -> ModelCheckpoint | None:
@@ -150,7 +164,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     if ckpt_path is not None:
         read_checkpoint(ckpt_path, task=cfg.task.name)  # fail fast on a bad file
     model = instantiate(cfg.model)
-    callbacks = instantiate_all(cfg.get("callbacks"))
+    callbacks = with_exact_resume(instantiate_all(cfg.get("callbacks")))
     loggers = instantiate_all(cfg.get("logger"))
     trainer: lightning.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers)
 

@@ -5,17 +5,9 @@ model_checkpoint:
   filename: epoch_{epoch:03d}-step_{step:06d}
   monitor: ${task.monitor}
   mode: ${task.mode}
-  save_last: false         # last.ckpt: latest_checkpoint (this one saves on improvement only)
+  save_last: true
   save_top_k: 1
   auto_insert_metric_name: false
-
-latest_checkpoint:        # checkpoints/last.ckpt at every validation: a killed run resumes from there
-  _target_: lightning.pytorch.callbacks.ModelCheckpoint
-  dirpath: ${paths.output_dir}/checkpoints
-  filename: last
-  monitor: null
-  save_top_k: 1
-  enable_version_counter: false
 
 early_stopping:
   _target_: lightning.pytorch.callbacks.EarlyStopping
@@ -33,6 +25,3 @@ lr_monitor:
 
 throughput:               # logs perf/train_samples_per_s and perf/data_wait_fraction per epoch
   _target_: cagelearn.callbacks.TrainingThroughput
-
-random_state:             # torch's global random state in checkpoints: a resumed fit draws alike
-  _target_: cagelearn.callbacks.RandomState

@@ -9,9 +9,12 @@ bootstrap intervals over the queries. The paired differences VAE − Hausdorff a
 (collision-free top 1, C_cage top 1) are bootstrapped from the runs' per-query sums
 (``acquisition_table2_per_query.csv``) by :func:`cagelearn.acquisition.bootstrap.paired_table`
 on the task's resamples (its seed and count: the queries, checked equal, are resampled alike),
-as one run holding all three rows would. An evaluation made before with the same overrides is
-reused. Writes ``DIR/vae_table2.md`` and ``.json``. Trailing ``OVERRIDE``s go to every
-``eval.py`` (e.g. ``num_threads=1 task.n_queries=100``).
+as one run holding all three rows would. The VAE to compare is chosen without looking at the
+test queries: each VAE also runs on the validation objects as queries (``task.query_split=val``,
+into ``DIR/val/<job>_<variant>``) and the one with the highest collision-free top 1 there (then
+in C_cage top 1, then the lower job) is ``selected``. An evaluation made before with the same
+overrides is reused. Writes ``DIR/vae_table2.md`` and ``.json``. Trailing ``OVERRIDE``s go to
+every ``eval.py`` (e.g. ``num_threads=1 task.n_queries=100``).
 """
 
 from __future__ import annotations
@@ -45,6 +48,9 @@ SHOWN = ("cf_top1", "cage_top1", "qcl_top1")
 """Columns shown with their intervals for each row."""
 HEADERS = dict(TABLE2_COLUMNS)
 BASELINE_DIR = "baselines"
+VAL_DIR = "val"
+SELECTION = ("cf_top1", "cage_top1")
+"""The validation columns that choose the VAE, in order (highest first)."""
 PER_QUERY_FILE = "acquisition_table2_per_query.csv"
 
 
@@ -103,11 +109,23 @@ def paired_with_baselines(vae: dict[str, Any], baselines: dict[str, Any]
             for p in paired_table(rows, COMPARED, indices, boot["confidence"]) if p.a == "vae"]
 
 
+def selected_job(val_rows: dict[str, dict[str, float]]) -> str | None:
+    """The job whose validation Table 2 row is best in :data:`SELECTION` (then the first)."""
+    def key(job: str) -> tuple[float, ...]:
+        row = val_rows[job]
+        return tuple(-math.inf if row.get(c) is None else float(row[c]) for c in SELECTION)
+
+    return max(val_rows, key=key, default=None)
+
+
 def collect(runs: list[Run], evaluated: dict[str, dict[str, Any]], baselines: dict[str, Any],
-            sweep_dir: Path, data_root: Path) -> dict[str, Any]:
-    """The JSON table: per VAE its training numbers, Table 2 row, intervals and paired
-    differences against the baselines; the baselines' rows; the paper's rows."""
+            validated: dict[str, dict[str, Any]], sweep_dir: Path, data_root: Path
+            ) -> dict[str, Any]:
+    """The JSON table: per VAE its training numbers, validation and test Table 2 rows, test
+    intervals and paired differences against the baselines; the VAE chosen on validation; the
+    baselines' rows; the paper's rows; the evaluations' summed wall time."""
     rows = []
+    val_rows = {job: results["table2"]["vae"] for job, results in validated.items()}
     for run in runs:
         results = evaluated[job_name(run)]
         m = run.metrics
@@ -117,6 +135,7 @@ def collect(runs: list[Run], evaluated: dict[str, dict[str, Any]], baselines: di
             "training": {"global_step": m["global_step"], "early_stopped": m["early_stopped"],
                          "best_val_loss": m["best/val/loss"], "test_loss": m["test/loss"],
                          "test_active_dims": m.get("test/active_dims")},
+            "val_table2": val_rows[job_name(run)],
             "table2": results["table2"]["vae"],
             "intervals": results["table2_intervals"]["vae"],
             "paired": paired_with_baselines(results, baselines),
@@ -129,7 +148,12 @@ def collect(runs: list[Run], evaluated: dict[str, dict[str, Any]], baselines: di
                             "intervals": baselines["table2_intervals"][row]}
                       for row in BASELINES},
         "vaes": rows,
+        "selected": selected_job(val_rows),
+        "selection": "the highest collision-free top 1 on the validation objects as queries "
+                     "(then in C_cage top 1)",
         "paper": {row: PAPER_TABLE2[row] for row in ("vae", *BASELINES)},
+        "run/wall_s": sum(float(r.get("run/wall_s", 0.0)) for r in
+                          (baselines, *evaluated.values(), *validated.values())),
     }
 
 
@@ -138,7 +162,8 @@ def markdown(table: dict[str, Any]) -> str:
     boot = table["bootstrap"]
     n = boot["n_resamples"]
     pairs = [(b, c) for c in COMPARED for b in BASELINES]
-    header = (["row", "steps", "best val/loss", "test/loss"] + [HEADERS[c] for c in SHOWN]
+    header = (["row", "steps", "best val/loss", "test/loss"]
+              + [f"val: {HEADERS[c]}" for c in SELECTION] + [HEADERS[c] for c in SHOWN]
               + [f"vae − {b}, {HEADERS[c].split(' (')[0]} (pp)" for b, c in pairs])
 
     def cells(intervals: dict[str, Any]) -> list[str]:
@@ -148,14 +173,17 @@ def markdown(table: dict[str, Any]) -> str:
     for vae in table["vaes"]:
         t = vae["training"]
         paired = {(p["b"], p["column"]): p["text"] for p in vae["paired"]}
-        lines.append([f"vae {vae['job']}", str(t["global_step"]) + (" (early stop)"
+        chosen = " **(selected on val)**" if vae["job"] == table["selected"] else ""
+        lines.append([f"vae {vae['job']}{chosen}", str(t["global_step"]) + (" (early stop)"
                       if t["early_stopped"] else ""), f"{t['best_val_loss']:.0f}",
-                      f"{t['test_loss']:.0f}", *cells(vae["intervals"]),
-                      *[paired[pair] for pair in pairs]])
+                      f"{t['test_loss']:.0f}",
+                      *[f"{vae['val_table2'][c]:.{column_digits(c)}f}" for c in SELECTION],
+                      *cells(vae["intervals"]), *[paired[pair] for pair in pairs]])
+    blank = [""] * len(SELECTION)
     for row, base in table["baselines"].items():
-        lines.append([row, "", "", "", *cells(base["intervals"]), *[""] * len(pairs)])
+        lines.append([row, "", "", "", *blank, *cells(base["intervals"]), *[""] * len(pairs)])
     for row, paper in table["paper"].items():
-        lines.append([f"paper {row}", "", "", "",
+        lines.append([f"paper {row}", "", "", "", *blank,
                       *[f"{paper[c]:.{column_digits(c)}f}" if c in paper else "—" for c in SHOWN],
                       *[""] * len(pairs)])
     level = f"{100 * boot['confidence']:g} %"
@@ -165,7 +193,8 @@ def markdown(table: dict[str, Any]) -> str:
         f"against {table['n_known']} known objects. Cells: value [low, high], the {level} "
         f"percentile bootstrap interval over the queries ({n} resamples, seed {boot['seed']}); "
         "the differences are paired (both rows on the same resamples): resolved when the "
-        "interval excludes 0. The paper's rows are over its 500 novel objects.", "",
+        "interval excludes 0. The paper's rows are over its 500 novel objects. The VAE to "
+        f"compare is chosen on validation, not on these queries: {table['selection']}.", "",
         markdown_table(header, lines),
     ])
 
@@ -186,10 +215,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     data_root = args.data_root.resolve()
     baselines = evaluate(out / BASELINE_DIR, eval_overrides(
         list(BASELINES), data_root, out / BASELINE_DIR, args.overrides))
-    evaluated = {job_name(r): evaluate(out / job_name(r), eval_overrides(
-        ["vae"], data_root, out / job_name(r), args.overrides, r.job_dir.resolve()))
-        for r in runs}
-    table = collect(runs, evaluated, baselines, args.sweep_dir, data_root)
+    evaluated, validated = {}, {}
+    for run in runs:
+        job = job_name(run)
+        evaluated[job] = evaluate(out / job, eval_overrides(
+            ["vae"], data_root, out / job, args.overrides, run.job_dir.resolve()))
+        validated[job] = evaluate(out / VAL_DIR / job, eval_overrides(
+            ["vae"], data_root, out / VAL_DIR / job, [*args.overrides, "task.query_split=val"],
+            run.job_dir.resolve()))
+    table = collect(runs, evaluated, baselines, validated, args.sweep_dir, data_root)
     (out / "vae_table2.json").write_text(json.dumps(table, indent=1) + "\n")
     page = markdown(table)
     (out / "vae_table2.md").write_text(page)

@@ -78,10 +78,21 @@ def test_table2_per_vae(tiny_sweep, capsys, tmp_path):
         pairs = {(p["b"], p["column"]) for p in vae["paired"]}
         assert pairs == {(b, c) for b in ("hausdorff", "hamming")
                          for c in ("cf_top1", "cage_top1")}
+    # the VAE to compare is chosen on the validation objects as queries, not the test ones
+    val = {job: json.loads((tiny_sweep / "table2" / "val" / job / "results.json").read_text())
+           for job in ("0_shipped", "1_mix")}
+    assert all("task.query_split=val" in (tiny_sweep / "table2" / "val" / job / ".hydra"
+                                          / "overrides.yaml").read_text() for job in val)
+    assert {v["job"]: v["val_table2"] for v in table["vaes"]} == {
+        job: v["table2"]["vae"] for job, v in val.items()}
+    best = max(val, key=lambda j: (val[j]["table2"]["vae"]["cf_top1"],
+                                   val[j]["table2"]["vae"]["cage_top1"]))
+    assert table["selected"] == best and table["run/wall_s"] > 0
     out = tiny_sweep / "table2"
     assert json.loads((out / "vae_table2.json").read_text()) == table
     page = (out / "vae_table2.md").read_text()
-    assert "| vae 1_mix | 2 |" in page and "| paper vae |" in page
+    assert "| vae 1_mix" in page and "| paper vae |" in page
+    assert f"| vae {best} **(selected on val)** | 2 |" in page
     assert "vae − hamming, in C_cage top 1 (pp)" in page
     # the paired differences are those of one run holding the three rows
     joint = run_eval("acquisition", tmp_path / "joint", None, f"task.vae={tiny_sweep / '1'}",

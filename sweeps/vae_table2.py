@@ -133,6 +133,7 @@ def collect(runs: list[Run], evaluated: dict[str, dict[str, Any]], baselines: di
             "job": job_name(run), "job_dir": str(run.job_dir),
             "variant": run.choices.get("vae_variant"),
             "training": {"global_step": m["global_step"], "early_stopped": m["early_stopped"],
+                         "wall_s": m.get("perf/wall_s"),
                          "best_val_loss": m["best/val/loss"], "test_loss": m["test/loss"],
                          "test_active_dims": m.get("test/active_dims")},
             "val_table2": val_rows[job_name(run)],

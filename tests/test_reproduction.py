@@ -8,7 +8,13 @@ from pathlib import Path
 import yaml
 
 from cagelearn.report.findings import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE
-from cagelearn.report.reproduction import acquisition_rows, build, escape_rows, verdict_of
+from cagelearn.report.reproduction import (
+    acquisition_rows,
+    build,
+    escape_rows,
+    vae_sweep_rows,
+    verdict_of,
+)
 from cagelearn.report.sweeps import CAGE_RATIO_CLAIM
 
 
@@ -74,6 +80,24 @@ def test_acquisition_rows_read_paired_differences_either_way():
     assert "vae − hamming, collision-free top 1 (%): +3 [-2, +9]" in cf.ours
     same = rows["no significant difference between Hausdorff and the VAE (Table 2)"]
     assert same.verdict == f"**{HOLDS}**" and "n = 30 query objects" in same.ours
+
+
+def test_vae_sweep_rows_judge_the_vae_chosen_on_val():
+    def vae(job, cf_low):
+        return {"job": job, "training": {"wall_s": 1800.0}, "paired": [
+            {"a": "vae", "b": "hausdorff", "column": "cf_top1", "difference": cf_low + 5,
+             "low": cf_low, "high": cf_low + 10},
+            {"a": "vae", "b": "hausdorff", "column": "cage_top1", "difference": 0.0,
+             "low": -8.0, "high": 8.0}]}
+
+    table = {"vaes": [vae("0_shipped", -20.0), vae("1_mix", 2.0)], "selected": "1_mix",
+             "bootstrap": {"n_queries": 30}, "run/wall_s": 600.0}
+    rows = {r.finding: r for r in vae_sweep_rows(table, "cmd")}
+    cf = rows["the VAE finds the most collision-free placements (Table 2); VAE sweep: 1_mix, "
+              "chosen on val among 2"]
+    assert cf.verdict == f"**{HOLDS}**" and "+7 [+2, +12]" in cf.ours  # 1_mix's, not 0's
+    assert cf.compute == "2 VAEs, 1.0 run-hours; 10 min wall"
+    assert vae_sweep_rows({**table, "selected": None}, "cmd") == []
 
 
 def test_verdict_of_one_kind_is_that_kind():

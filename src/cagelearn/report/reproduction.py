@@ -10,6 +10,8 @@ Gathers what the reproduction programme has finished (docs/results/reproduction.
   test; the paper's claim (r < 0) holds where the interval lies below 0;
 * cage acquisition (``task=acquisition``'s ``results.json``): Table 2's paired bootstrap
   differences between retrieval methods over the query objects;
+* the VAE sweep (``sweeps.vae_table2``'s ``vae_table2.json``): the same Table 2 claims for the
+  VAE chosen on the validation queries among the sweep's variants;
 * the thread-count spread beside the seed spread (the ``threads`` sweep).
 
 Sources that are missing are listed with the command that makes them, verdict "not run".
@@ -203,8 +205,9 @@ def escape_rows(results: dict[str, Any], command: str) -> list[Row]:
     return rows
 
 
-def acquisition_rows(results: dict[str, Any], command: str) -> list[Row]:
-    """One row per Table 2 claim, from the paired bootstrap differences of ``results``."""
+def acquisition_rows(results: dict[str, Any], command: str, label: str = "") -> list[Row]:
+    """One row per Table 2 claim, from the paired bootstrap differences of ``results`` (claims
+    without their pair are left out); ``label`` is appended to each claim."""
     paired = {(p["a"], p["b"], p["column"]): p for p in results.get("table2_paired", [])}
     n = results.get("bootstrap", {}).get("n_queries")
     by_claim: dict[str, list[tuple[str, str, str]]] = defaultdict(list)
@@ -230,11 +233,32 @@ def acquisition_rows(results: dict[str, Any], command: str) -> list[Row]:
             f"{a} {paper[0]} vs {b} {paper[1]}", verdict))
     rows = []
     for claim, items in by_claim.items():
-        rows.append(Row(claim, "; ".join(p for _, p, _ in items),
+        rows.append(Row(claim + label, "; ".join(p for _, p, _ in items),
                         "<br>".join(t for t, _, _ in items) + f" (bootstrap over n = {n} query "
                         "objects)", verdict_of([(t.split(":")[0], v) for t, _, v in items]),
                         command, eval_compute(results)))
     return rows
+
+
+VAE_SWEEP_COMMAND = ("`python train.py -m +sweep=vae scale=medium hydra/launcher=joblib "
+                     "hydra.launcher.n_jobs=2`, then `python -m sweeps.vae_table2 "
+                     "outputs/multirun/sweep_vae/medium`")
+
+
+def vae_sweep_rows(table: dict[str, Any], command: str) -> list[Row]:
+    """The Table 2 claims on the VAE of ``table`` (``sweeps.vae_table2``) chosen on the
+    validation queries: its paired differences against Hausdorff and Hamming."""
+    chosen = next((v for v in table["vaes"] if v["job"] == table["selected"]), None)
+    if chosen is None:
+        return []
+    training_h = sum(float(v["training"].get("wall_s") or 0.0) for v in table["vaes"]) / 3600
+    results = {"table2_paired": chosen["paired"], "bootstrap": table["bootstrap"],
+               "run/wall_s": table.get("run/wall_s")}
+    rows = acquisition_rows(results, command, f"; VAE sweep: {chosen['job']}, chosen on val "
+                                              f"among {len(table['vaes'])}")
+    training = f"{len(table['vaes'])} VAEs, {training_h:.1f} run-hours"
+    return [Row(r.finding, r.paper, r.ours, r.verdict, r.command,
+                f"{training}; {r.compute}" if r.compute else training) for r in rows]
 
 
 def _table(rows: Sequence[Row]) -> list[str]:
@@ -269,12 +293,14 @@ def build(runs_dir: Path, results_dir: Path, scale: str) -> tuple[str, dict[str,
     for stem, command, make in (
             ("escape_full", "`python eval.py task=escape_full task.workers=2`", escape_rows),
             ("acquisition", "`python eval.py task=acquisition data_root=outputs/datasets/"
-                            "pc_band-cpu`", acquisition_rows)):
+                            "pc_band-cpu task.compare=[cf_top1,cage_top1,qcl_top1]`",
+             acquisition_rows),
+            ("vae_table2", VAE_SWEEP_COMMAND, vae_sweep_rows)):
         path = results_dir / "reproduction" / f"{stem}.json"
         if path.is_file():
             rows += make(json.loads(path.read_text()), command)
         else:
-            missing.append(f"`{stem}`: {command}, its results.json copied to {path.name}")
+            missing.append(f"`{stem}`: {command}, its JSON copied to reproduction/{path.name}")
     lines = ["# Reproduction: the paper's findings at a real budget", "",
              "Made by `python -m cagelearn.report.reproduction` from the archived sweep runs "
              f"(`docs/results/runs/*/{scale}`) and the eval results in `reproduction/`. A "

@@ -1,0 +1,5 @@
+- model=singleres
+- data.cage_ratio=0.05
+- +sweep=cage_ratio
+- scale=medium
+- seed=1

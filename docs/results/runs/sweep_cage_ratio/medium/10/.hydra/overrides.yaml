@@ -1,0 +1,5 @@
+- model=multires
+- data.cage_ratio=0.2
+- +sweep=cage_ratio
+- scale=medium
+- seed=1

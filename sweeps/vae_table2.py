@@ -224,7 +224,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         validated[job] = evaluate(out / VAL_DIR / job, eval_overrides(
             ["vae"], data_root, out / VAL_DIR / job, [*args.overrides, "task.query_split=val"],
             run.job_dir.resolve()))
-    table = collect(runs, evaluated, baselines, validated, args.sweep_dir, data_root)
+    table = collect(runs, evaluated, baselines, validated, args.sweep_dir, args.data_root)
     (out / "vae_table2.json").write_text(json.dumps(table, indent=1) + "\n")
     page = markdown(table)
     (out / "vae_table2.md").write_text(page)

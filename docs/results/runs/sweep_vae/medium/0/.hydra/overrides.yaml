@@ -1,0 +1,3 @@
+- +vae_variant=shipped
+- +sweep=vae
+- scale=medium

@@ -1,0 +1,3 @@
+- +vae_variant=objects_only
+- +sweep=vae
+- scale=medium

@@ -1,0 +1,3 @@
+- +vae_variant=mix
+- +sweep=vae
+- scale=medium

@@ -1,0 +1,3 @@
+- +vae_variant=mix_quarter
+- +sweep=vae
+- scale=medium

@@ -1,0 +1,3 @@
+- +vae_variant=mix_latent32
+- +sweep=vae
+- scale=medium

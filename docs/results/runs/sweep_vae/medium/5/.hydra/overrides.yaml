@@ -1,0 +1,3 @@
+- +vae_variant=mix_wide
+- +sweep=vae
+- scale=medium

@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from cagelearn.datasets import SHIPPED_DATASETS
 from sweeps.programme import train_command
 
@@ -28,6 +30,7 @@ def programme(tmp_path: Path, *extra: str) -> list[str]:
             "--archive-root", str(tmp_path / "archive"), "--", *TINY_RUN, *extra]
 
 
+@pytest.mark.slow  # tests/test_archive.py covers the archive and restore on every run
 def test_a_programme_runs_archives_and_then_skips_its_sweep(tmp_path):
     command = programme(tmp_path, "trainer.max_steps=4")
     first = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)

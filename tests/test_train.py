@@ -221,7 +221,9 @@ RESUME_CASES = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(RESUME_CASES))
+@pytest.mark.parametrize("case", [pytest.param(case, marks=pytest.mark.slow)
+                                  if case in ("epoch_end", "whole_epochs") else case
+                                  for case in sorted(RESUME_CASES)])  # the default run: 2 of 4
 def test_a_killed_run_resumes_to_the_numbers_of_one_never_killed(tmp_path, monkeypatch, case):
     """Kill a run after a checkpoint, resume it (``resume=true``): its numbers are those of the
     same run never killed, bit for bit (the loader's order, the augmentation generator and

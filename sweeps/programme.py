@@ -16,7 +16,9 @@ end of a session) stops the whole group: joblib's workers outlive a parent kille
 on training beside whatever runs next. A failing sweep stops the programme. Each sweep's output
 goes to ``<log dir>/logs/programme/<NAME>.log``. The VAE sweep runs seed 0 alone (Table 2's
 intervals are over the query objects), and a sweep whose grid sweeps ``seed`` itself
-(``threads``) keeps its own seeds.
+(``threads``) keeps its own seeds. A sweep whose grid sweeps ``num_threads`` (``threads``) runs
+one run at a time whatever ``--jobs`` says: its runs of more than one thread side by side would
+share the cores (two 2-thread runs on 2 cores took 2,054 s for a run that takes ~300 s alone).
 """
 
 from __future__ import annotations
@@ -62,7 +64,9 @@ def sweep_grid(name: str) -> dict[str, object]:
 def train_command(name: str, scale: str, seeds: str, jobs: int, overrides: list[str]
                   ) -> list[str]:
     """The ``train.py`` multirun of one sweep (module docstring)."""
-    seeded = name not in SEEDS_OVER_QUERIES and "seed" not in sweep_grid(name)
+    grid = sweep_grid(name)
+    seeded = name not in SEEDS_OVER_QUERIES and "seed" not in grid
+    jobs = 1 if "num_threads" in grid else jobs
     launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}"] if jobs > 1 else []
     return [sys.executable, str(ROOT / "train.py"), "-m", f"+sweep={name}", f"scale={scale}",
             *([f"seed={seeds}"] if seeded else []), *launcher, *overrides]

@@ -103,5 +103,10 @@ def test_the_train_command_seeds_every_sweep_but_the_vae_and_self_seeded_ones():
     assert not any(a.startswith("seed=") for a in train_command("vae", "medium", "0,1", 2, []))
     threads = train_command("threads", "medium", "0,1,2", 2, [])
     assert not any(a.startswith("seed=") for a in threads)  # its grid sweeps seed itself
-    assert "hydra.launcher.n_jobs=2" in threads
-    assert not any("launcher" in a for a in train_command("threads", "medium", "0", 1, []))
+
+
+def test_runs_go_side_by_side_unless_the_sweep_varies_the_thread_count():
+    assert "hydra.launcher.n_jobs=2" in train_command("cage_ratio", "medium", "0,1,2", 2, [])
+    assert not any("launcher" in a for a in train_command("cage_ratio", "medium", "0", 1, []))
+    # threads runs at 2 threads a run: two side by side would share the 2 cores
+    assert not any("launcher" in a for a in train_command("threads", "medium", "0,1,2", 2, []))

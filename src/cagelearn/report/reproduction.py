@@ -123,7 +123,10 @@ class Row:
 
 
 def sweep_command(name: str, scale: str) -> str:
-    """The one command that runs (or resumes) sweep ``name`` at ``scale`` with 3 seeds."""
+    """The one command that runs (or resumes) sweep ``name`` at ``scale`` with 3 seeds: two
+    runs side by side, but ``threads`` (its own seeds, 2-thread runs) one at a time."""
+    if name == "threads":
+        return f"`python train.py -m +sweep=threads scale={scale}`"
     return (f"`python train.py -m +sweep={name} scale={scale} seed=0,1,2 "
             "hydra/launcher=joblib hydra.launcher.n_jobs=2`")
 

@@ -523,9 +523,10 @@ def threads(runs: Sequence[Run]) -> Report:
     spreads = [thread_spread(runs, m) for m in THREAD_METRICS]
     fig, axes = plt.subplots(1, len(THREAD_METRICS), figsize=(5 * len(THREAD_METRICS), 4))
     for ax, metric in zip(axes, THREAD_METRICS, strict=True):
-        for group in groups:
+        for group in groups:  # seeds are categories: markers, joined only to guide the eye
             ax.plot([r.seed for r in group], [_metric(r, metric) for r in group], marker="o",
-                    label=f"{group[0].config['num_threads']} thread(s)")
+                    linestyle=":", label=f"{group[0].config['num_threads']} thread(s)")
+        ax.set_xticks(sorted({r.seed for r in runs}))
         ax.set_xlabel("seed")
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)

@@ -1,0 +1,4 @@
+- num_threads=1
+- seed=0
+- +sweep=threads
+- scale=medium

@@ -64,6 +64,24 @@ def test_subset_objects_is_seeded_sorted_and_nested():
             subset_objects(pool, bad, rng(0))
 
 
+def test_a_subset_skips_ineligible_objects_of_the_same_permutation():
+    pool = np.arange(100, 164)
+    rng = np.random.default_rng
+    plain = {n: subset_objects(pool, n, rng(3)) for n in (1, 10, 40)}
+    eligible = pool[pool % 3 != 0]
+    subsets = {n: subset_objects(pool, n, rng(3), eligible=eligible) for n in (1, 10, 40)}
+    for n, sub in subsets.items():
+        assert sub.size == n and np.isin(sub, eligible).all()
+        if np.isin(plain[n], eligible).all():  # nothing to skip: the subset drawn without it
+            assert np.array_equal(sub, plain[n])
+    assert set(subsets[1]) <= set(subsets[10]) <= set(subsets[40])
+    # the eligible objects of the plain permutation, in order
+    order = pool[rng(3).permutation(pool.size)]
+    assert np.array_equal(subsets[10], np.sort(order[np.isin(order, eligible)][:10]))
+    with pytest.raises(ValueError, match=r"\[1, 43\] \(43 of 64 eligible\), got 44"):
+        subset_objects(pool, 44, rng(0), eligible=eligible)
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     n_free=st.integers(1, 3000),
@@ -252,6 +270,23 @@ def test_clearance_sets_hold_only_cages():
 def test_bad_arguments_name_the_parameter(kwargs, name):
     with pytest.raises(ValueError, match=name):
         CageDataModule(str(PC_BAND), **kwargs)
+
+
+def test_one_object_subsets_always_hold_a_cage(tmp_path, store):
+    """Training objects without C_cage rows are never drawn: with every cage removed from all
+    but two training objects, each seed's one-object subset is one of those two."""
+    shard = store.load_all()
+    train = [r.index for r in store.objects if r.split == "train"]
+    keep_cages = np.isin(shard.object_index, train[:2]) | ~np.isin(shard.object_index, train)
+    root = write_copy(tmp_path / "two_caged", store,
+                      shard.subset(np.flatnonzero(keep_cages | ~shard.labels.in_cage)))
+    for seed in range(6):
+        dm = CageDataModule(str(root), n_objects=1, seed=seed)
+        dm.setup()
+        drawn = np.unique(dm.datasets["train"].shard.object_index[dm.datasets["train"].rows])
+        assert drawn.tolist() in ([train[0]], [train[1]])
+    with pytest.raises(ValueError, match=r"two_caged: split 'train'.*2 of 64 eligible"):
+        CageDataModule(str(root), n_objects=3).setup()
 
 
 def test_too_many_objects_names_root_and_split():

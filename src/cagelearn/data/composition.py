@@ -61,18 +61,26 @@ def objects_by_split(object_splits: Mapping[int, str]) -> dict[str, NDArray[np.i
 
 
 def subset_objects(
-    objects: ArrayLike, n_objects: int | None, rng: np.random.Generator
+    objects: ArrayLike,
+    n_objects: int | None,
+    rng: np.random.Generator,
+    eligible: ArrayLike | None = None,
 ) -> NDArray[np.int64]:
     """``n_objects`` of ``objects`` (all if None), sorted: the first ``n_objects`` of a
-    permutation drawn from ``rng``, so for one generator state a smaller subset is contained in
-    every larger one."""
+    permutation of ``objects`` drawn from ``rng`` that are in ``eligible`` (default: every
+    object), so for one generator state a smaller subset is contained in every larger one.
+    Skipping the ineligible ones of one permutation draws uniformly among the eligible, and a
+    subset whose objects are all eligible is the one drawn without ``eligible``."""
     pool = np.unique(np.asarray(objects, dtype=np.int64))
     if n_objects is None:
         return pool
-    if not 0 < n_objects <= pool.shape[0]:
-        raise ValueError(f"n_objects must lie in [1, {pool.shape[0]}], got {n_objects}")
-    order = rng.permutation(pool.shape[0])
-    return np.sort(pool[order[:n_objects]])
+    order = pool[rng.permutation(pool.shape[0])]
+    if eligible is not None:
+        order = order[np.isin(order, np.asarray(eligible, dtype=np.int64))]
+    if not 0 < n_objects <= order.shape[0]:
+        among = "" if eligible is None else f" ({order.shape[0]} of {pool.shape[0]} eligible)"
+        raise ValueError(f"n_objects must lie in [1, {order.shape[0]}]{among}, got {n_objects}")
+    return np.sort(order[:n_objects])
 
 
 def oversampled_train(

@@ -51,8 +51,9 @@ class CageDataModule(L.LightningDataModule):
     Args:
         root: dataset folder (``manifest.json`` inside).
         task: ``"mask"`` (CageMaskNN) or ``"clearance"`` (CageClearanceNN).
-        n_objects: train on a seeded subset of this many training objects (None: all); subsets
-            of one seed are nested. Val / test always use all their objects.
+        n_objects: train on a seeded subset of this many training objects (None: all), drawn
+            among those with a C_cage configuration; subsets of one seed are nested. Val / test
+            always use all their objects.
         cage_ratio: fraction of C_cage items in the mask training set, in (0, 1).
         rotations: augment with exact quarter turns (mask: the oversampled C_cage copies cycle
             through 0/90/180/270° and non-cage items get random quarter turns; clearance: every
@@ -101,14 +102,19 @@ class CageDataModule(L.LightningDataModule):
         store = DatasetStore.open(self.root)
         shard = store.load_all()
         objects = objects_by_split({rec.index: rec.split for rec in store.objects})
+        labelled = shard.labels.labeller != LABELLER_CODES["none"]
+        # a subset draws only objects with a C_cage configuration: an object without one
+        # trains no clearance at all, and a one-object mask set without it has one class
+        caged = np.unique(shard.object_index[labelled & shard.labels.in_cage])
         try:
             objects["train"] = subset_objects(
-                objects["train"], self.n_objects, self._rng("objects")
+                objects["train"], self.n_objects, self._rng("objects"), eligible=caged
             )
         except ValueError as exc:
-            raise ValueError(f"{self.root}: split 'train': {exc}") from exc
+            raise ValueError(
+                f"{self.root}: split 'train' (objects with a C_cage configuration): {exc}"
+            ) from exc
         object_disks = store.object_disks()
-        labelled = shard.labels.labeller != LABELLER_CODES["none"]
         datasets, candidates = {}, {}
         for split in SPLITS:
             rows = np.flatnonzero(np.isin(shard.object_index, objects[split]) & labelled)

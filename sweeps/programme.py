@@ -14,11 +14,9 @@ For each sweep ``NAME`` (``conf/sweep/<NAME>.yaml``), from the repository root:
 The sweep runs in a process group of its own, and stopping the programme (Ctrl-C, SIGTERM, the
 end of a session) stops the whole group: joblib's workers outlive a parent killed alone and go
 on training beside whatever runs next. A failing sweep stops the programme. Each sweep's output
-goes to ``<log dir>/logs/programme/<NAME>.log``. The VAE sweep runs seed 0 alone (Table 2's
-intervals are over the query objects), and a sweep whose grid sweeps ``seed`` itself
-(``threads``) keeps its own seeds. A sweep whose grid sweeps ``num_threads`` (``threads``) runs
-one run at a time whatever ``--jobs`` says: its runs of more than one thread side by side would
-share the cores (two 2-thread runs on 2 cores took 2,054 s for a run that takes ~300 s alone).
+goes to ``<log dir>/logs/programme/<NAME>.log``. Which sweeps take the seed list and which
+run one run at a time (those that sweep ``num_threads``) is :mod:`cagelearn.report.sweep_plan`'s
+rule, the one the verdict page's commands follow.
 """
 
 from __future__ import annotations
@@ -32,8 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-import yaml
-
+from cagelearn.report.sweep_plan import sweep_arguments, sweep_grid
 from sweeps.archive import ARCHIVE_ROOT
 from sweeps.archive import main as archive_main
 
@@ -41,8 +38,6 @@ ROOT = Path(__file__).resolve().parent.parent
 SWEEP_CONF = ROOT / "conf" / "sweep"
 DEFAULT_LOG_DIR = ROOT / "outputs"
 """``paths.log_dir`` of conf/paths/default.yaml."""
-SEEDS_OVER_QUERIES = ("vae",)
-"""Sweeps trained at seed 0 alone: their intervals come from the evaluation, not from seeds."""
 STOP_GRACE_S = 30.0
 """How long a stopped sweep gets to exit before its group is killed."""
 
@@ -51,25 +46,11 @@ class Stopped(Exception):
     """The programme was told to stop (SIGTERM)."""
 
 
-def sweep_grid(name: str) -> dict[str, object]:
-    """The sweeper params of ``conf/sweep/<name>.yaml``; ``ValueError`` for an unknown sweep."""
-    path = SWEEP_CONF / f"{name}.yaml"
-    if not path.is_file():
-        known = sorted(p.stem for p in SWEEP_CONF.glob("*.yaml"))
-        raise ValueError(f"no sweep {name!r} (conf/sweep/{name}.yaml); the sweeps: {known}")
-    conf = yaml.safe_load(path.read_text()) or {}
-    return dict(((conf.get("hydra") or {}).get("sweeper") or {}).get("params") or {})
-
-
 def train_command(name: str, scale: str, seeds: str, jobs: int, overrides: list[str]
                   ) -> list[str]:
-    """The ``train.py`` multirun of one sweep (module docstring)."""
-    grid = sweep_grid(name)
-    seeded = name not in SEEDS_OVER_QUERIES and "seed" not in grid
-    jobs = 1 if "num_threads" in grid else jobs
-    launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}"] if jobs > 1 else []
-    return [sys.executable, str(ROOT / "train.py"), "-m", f"+sweep={name}", f"scale={scale}",
-            *([f"seed={seeds}"] if seeded else []), *launcher, *overrides]
+    """The ``train.py`` multirun of one sweep (``cagelearn.report.sweep_plan``)."""
+    return [sys.executable, str(ROOT / "train.py"),
+            *sweep_arguments(name, scale, seeds, jobs, SWEEP_CONF), *overrides]
 
 
 def run_group(command: list[str], log: Path) -> int:
@@ -125,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--jobs must be at least 1, got {args.jobs}")
     for name in args.names:
         try:
-            sweep_grid(name)
+            sweep_grid(name, SWEEP_CONF)
         except ValueError as error:
             parser.error(str(error))
     signal.signal(signal.SIGTERM, _raise_stopped)

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections import defaultdict
 from collections.abc import Sequence
@@ -29,12 +28,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from cagelearn.report import sweeps as sweep_reports
 from cagelearn.report.__main__ import write_report
 from cagelearn.report.findings import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE, Finding, interval_text
 from cagelearn.report.runs import Run, read_sweep
+from cagelearn.report.sweep_plan import planned_runs, sweep_arguments
 
 NOT_RUN = "not run"
 
@@ -123,23 +121,9 @@ class Row:
 
 
 def sweep_command(name: str, scale: str) -> str:
-    """The one command that runs (or resumes) sweep ``name`` at ``scale`` with 3 seeds: two
-    runs side by side, but ``threads`` (its own seeds, 2-thread runs) one at a time."""
-    if name == "threads":
-        return f"`python train.py -m +sweep=threads scale={scale}`"
-    return (f"`python train.py -m +sweep={name} scale={scale} seed=0,1,2 "
-            "hydra/launcher=joblib hydra.launcher.n_jobs=2`")
-
-
-def planned_runs(name: str, seeds: int = 3, conf_dir: Path = Path("conf/sweep")) -> int | None:
-    """The runs of sweep ``name`` at ``seeds`` seeds (:func:`sweep_command`'s ``seed=0,1,2``
-    replaces the grid's own seeds): the product of the other axes of its grid in
-    ``conf/sweep/<name>.yaml`` times ``seeds``; None where the file is not there."""
-    path = conf_dir / f"{name}.yaml"
-    if not path.is_file():
-        return None
-    params = yaml.safe_load(path.read_text())["hydra"]["sweeper"]["params"]
-    return seeds * math.prod(len(str(v).split(",")) for k, v in params.items() if k != "seed")
+    """The one command that runs (or resumes) sweep ``name`` at ``scale`` with 3 seeds, two runs
+    side by side where :func:`~cagelearn.report.sweep_plan.sweep_arguments` allows."""
+    return f"`python train.py {' '.join(sweep_arguments(name, scale, '0,1,2', 2))}`"
 
 
 def compute_text(runs: Sequence[Run], planned: int | None = None) -> str:

@@ -1,0 +1,65 @@
+"""What a sweep of ``conf/sweep/`` runs: its grid, how many runs it makes and the ``train.py``
+arguments that run it. One rule for the programme (``sweeps/programme.py``) and the verdict page
+(:mod:`cagelearn.report.reproduction`).
+
+* The seed list is given on the command line (``seed=0,1,2``), except for a sweep whose grid
+  sweeps a list of seeds of its own (``threads``: ``seed: 0,1,2``) and for the sweeps whose
+  intervals come from the evaluation rather than from seeds (:data:`SEEDS_OVER_QUERIES`). A
+  single seed in a grid (``clearance_intervals``: ``seed: 0``) is a placeholder the list replaces.
+* Runs go side by side (joblib) unless the grid sweeps ``num_threads``: runs of more than one
+  thread side by side share the cores (two 2-thread runs on 2 cores took 2,054 s for a run
+  that takes ~300 s alone).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import yaml
+
+SWEEP_CONF = Path("conf") / "sweep"
+"""The sweeps' configs, relative to the repository root."""
+SEEDS_OVER_QUERIES = ("vae",)
+"""Sweeps trained at seed 0 alone: their intervals come from the evaluation, not from seeds."""
+
+
+def sweep_grid(name: str, conf_dir: Path = SWEEP_CONF) -> dict[str, str]:
+    """The sweeper params of ``<conf_dir>/<name>.yaml`` as ``{key: "v1,v2,..."}``;
+    ``ValueError`` naming the known sweeps for an unknown one."""
+    path = conf_dir / f"{name}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in conf_dir.glob("*.yaml"))
+        raise ValueError(f"no sweep {name!r} ({path}); the sweeps: {known}")
+    conf = yaml.safe_load(path.read_text()) or {}
+    params = ((conf.get("hydra") or {}).get("sweeper") or {}).get("params") or {}
+    return {str(key): str(value) for key, value in params.items()}
+
+
+def takes_seed_list(name: str, grid: dict[str, str]) -> bool:
+    """Whether the command line gives sweep ``name`` its seeds (module docstring)."""
+    return name not in SEEDS_OVER_QUERIES and len(grid.get("seed", "").split(",")) < 2
+
+
+def planned_runs(name: str, seeds: int = 3, conf_dir: Path = SWEEP_CONF) -> int | None:
+    """The runs sweep ``name`` makes with ``seeds`` seeds on the command line: the product of
+    its grid's axes, the seed axis replaced by ``seeds`` where the command line gives the seeds;
+    None where its config is not there (e.g. outside a checkout)."""
+    try:
+        grid = sweep_grid(name, conf_dir)
+    except ValueError:
+        return None
+    axes = [len(values.split(",")) for key, values in grid.items()
+            if key != "seed" or not takes_seed_list(name, grid)]
+    return math.prod(axes) * (seeds if takes_seed_list(name, grid) else 1)
+
+
+def sweep_arguments(name: str, scale: str, seeds: str, jobs: int,
+                    conf_dir: Path = SWEEP_CONF) -> list[str]:
+    """The ``train.py`` arguments of sweep ``name`` at ``scale`` with the seed list ``seeds``
+    (e.g. ``"0,1,2"``) and ``jobs`` runs side by side (module docstring)."""
+    grid = sweep_grid(name, conf_dir)
+    jobs = 1 if "num_threads" in grid else jobs
+    launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}"] if jobs > 1 else []
+    seed = [f"seed={seeds}"] if takes_seed_list(name, grid) else []
+    return ["-m", f"+sweep={name}", f"scale={scale}", *seed, *launcher]

@@ -1,7 +1,8 @@
 # @package _global_
-# Paper Sec. 7.3, Fig. 12: CageClearanceNN trained on 10 / all training objects (paper: 1 / 10 /
-# 100 / 1000 / all; add data.n_objects=1,10,100,1000,null at paper scale), multires
-# and single-res, on PC-general and PC-band (test MSE on Q_cl x 0.1, also per Q_cl interval).
+# Paper Sec. 7.3, Figs. 12-13: CageClearanceNN trained on 1 / 10 / 100 / all training objects
+# (the paper's counts that fit the cpu presets' 240; the paper adds 1000: data.n_objects=
+# 1,10,100,1000,null at paper scale), multires and single-res, on PC-general and PC-band (test
+# MSE on Q_cl x 0.1, also per Q_cl interval). Objects without a C_cage row are never drawn.
 #   python train.py -m +sweep=clearance_objects [scale=smoke|medium|paper] [seed=0,1,2]
 defaults:
   - override /scale: smoke
@@ -20,4 +21,4 @@ hydra:
     params:
       data: pc_general,pc_band
       model: multires,singleres
-      data.n_objects: 10,null
+      data.n_objects: 1,10,100,null

@@ -13,7 +13,7 @@ data:
   _target_: cagelearn.data.datamodule.CageDataModule
   root: ${paths.log_dir}/datasets/${hydra:runtime.choices.data}-cpu
   task: ${task.name}
-  n_objects: null
+  n_objects: 10
   cage_ratio: 0.1
   rotations: true
   eval_cage_fraction: 0.5

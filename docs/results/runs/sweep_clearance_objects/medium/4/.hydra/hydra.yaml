@@ -29,7 +29,7 @@ hydra:
     task:
     - data=pc_general
     - model=multires
-    - data.n_objects=null
+    - data.n_objects=10
     - +sweep=clearance_objects
     - scale=medium
     - seed=1

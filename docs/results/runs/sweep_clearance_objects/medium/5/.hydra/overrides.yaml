@@ -1,6 +1,6 @@
 - data=pc_general
 - model=multires
-- data.n_objects=null
+- data.n_objects=10
 - +sweep=clearance_objects
 - scale=medium
 - seed=2

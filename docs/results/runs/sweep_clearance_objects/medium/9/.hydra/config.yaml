@@ -73,7 +73,7 @@ callbacks:
 model:
   _target_: cagelearn.models.lit.CageLitModule
   task: ${task.name}
-  arch: singleres
+  arch: multires
   width: 8
   dropout: 0.0
   loss: mse

@@ -7,7 +7,7 @@ hydra:
       scale: medium
       hydra: default
       paths: default
-      model: singleres
+      model: multires
       callbacks: default
       logger: tensorboard
       trainer: cpu
@@ -28,7 +28,7 @@ hydra:
     - hydra.launcher.n_jobs=2
     task:
     - data=pc_general
-    - model=singleres
+    - model=multires
     - data.n_objects=null
     - +sweep=clearance_objects
     - scale=medium

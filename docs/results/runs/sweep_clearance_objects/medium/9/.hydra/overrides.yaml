@@ -1,5 +1,5 @@
 - data=pc_general
-- model=singleres
+- model=multires
 - data.n_objects=null
 - +sweep=clearance_objects
 - scale=medium

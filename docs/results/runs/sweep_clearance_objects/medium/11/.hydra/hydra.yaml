@@ -29,9 +29,9 @@ hydra:
     task:
     - data=pc_general
     - model=multires
-    - data.n_objects=10
+    - data.n_objects=null
     - +sweep=clearance_objects
     - scale=medium
-    - seed=1
+    - seed=2
   job:
-    num: 1
+    num: 11

@@ -34,4 +34,4 @@ hydra:
     - scale=medium
     - seed=1
   job:
-    num: 7
+    num: 16

@@ -32,6 +32,6 @@ hydra:
     - data.n_objects=10
     - +sweep=clearance_objects
     - scale=medium
-    - seed=2
+    - seed=0
   job:
-    num: 8
+    num: 15

@@ -7,7 +7,7 @@ hydra:
       scale: medium
       hydra: default
       paths: default
-      model: multires
+      model: singleres
       callbacks: default
       logger: tensorboard
       trainer: cpu
@@ -28,10 +28,10 @@ hydra:
     - hydra.launcher.n_jobs=2
     task:
     - data=pc_general
-    - model=multires
+    - model=singleres
     - data.n_objects=10
     - +sweep=clearance_objects
     - scale=medium
-    - seed=0
+    - seed=2
   job:
-    num: 0
+    num: 17

@@ -7,7 +7,7 @@ hydra:
       scale: medium
       hydra: default
       paths: default
-      model: singleres
+      model: multires
       callbacks: default
       logger: tensorboard
       trainer: cpu
@@ -28,10 +28,10 @@ hydra:
     - hydra.launcher.n_jobs=2
     task:
     - data=pc_general
-    - model=singleres
-    - data.n_objects=10
+    - model=multires
+    - data.n_objects=null
     - +sweep=clearance_objects
     - scale=medium
-    - seed=0
+    - seed=1
   job:
-    num: 6
+    num: 10

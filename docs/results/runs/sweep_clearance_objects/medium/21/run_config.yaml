@@ -3,7 +3,6 @@ tags:
 - sweep
 - clearance_objects
 seed: 0
-ckpt_path: null
 resume: true
 train: true
 test: true
@@ -14,7 +13,7 @@ data:
   _target_: cagelearn.data.datamodule.CageDataModule
   root: ${paths.log_dir}/datasets/${hydra:runtime.choices.data}-cpu
   task: ${task.name}
-  n_objects: 10
+  n_objects: null
   cage_ratio: 0.1
   rotations: true
   eval_cage_fraction: 0.5
@@ -73,7 +72,7 @@ callbacks:
 model:
   _target_: cagelearn.models.lit.CageLitModule
   task: ${task.name}
-  arch: multires
+  arch: singleres
   width: 8
   dropout: 0.0
   loss: mse

@@ -2,7 +2,7 @@ task_name: sweep_clearance_objects
 tags:
 - sweep
 - clearance_objects
-seed: 1
+seed: 2
 resume: true
 train: true
 test: true
@@ -13,7 +13,7 @@ data:
   _target_: cagelearn.data.datamodule.CageDataModule
   root: ${paths.log_dir}/datasets/${hydra:runtime.choices.data}-cpu
   task: ${task.name}
-  n_objects: 10
+  n_objects: null
   cage_ratio: 0.1
   rotations: true
   eval_cage_fraction: 0.5

@@ -7,7 +7,7 @@ hydra:
       scale: medium
       hydra: default
       paths: default
-      model: multires
+      model: singleres
       callbacks: default
       logger: tensorboard
       trainer: cpu
@@ -28,10 +28,10 @@ hydra:
     - hydra.launcher.n_jobs=2
     task:
     - data=pc_general
-    - model=multires
-    - data.n_objects=10
+    - model=singleres
+    - data.n_objects=null
     - +sweep=clearance_objects
     - scale=medium
-    - seed=2
+    - seed=0
   job:
-    num: 2
+    num: 21

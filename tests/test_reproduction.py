@@ -105,3 +105,10 @@ def test_verdict_of_one_kind_is_that_kind():
     rows = escape_rows({"trials": 10, "objects": {"disk": {
         "configs": 5, "pearson_q_cl": -0.6, "pearson_q_cl_ci95": [-0.8, -0.3]}}}, "cmd")
     assert rows[0].verdict == f"**{HOLDS}**" and "hull: r = -0.60" in rows[0].ours
+
+
+def test_a_mixed_verdict_keeps_contexts_with_commas_apart():
+    verdicts = [("pc_band, multires", HOLDS), ("pc_band, singleres", HOLDS),
+                ("pc_general, multires", INCONCLUSIVE)]
+    assert verdict_of(verdicts) == (f"mixed: {HOLDS} (pc_band, multires / pc_band, singleres); "
+                                    f"{INCONCLUSIVE} (pc_general, multires)")

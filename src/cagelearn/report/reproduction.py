@@ -144,11 +144,11 @@ def eval_compute(results: dict[str, Any]) -> str:
 
 def verdict_of(verdicts: Sequence[tuple[str, str]]) -> str:
     """One verdict over ``(context, verdict)`` pairs: the common one, else ``"mixed: ..."``
-    naming the contexts of each."""
+    naming the contexts of each (apart by " / ": a context may hold a comma)."""
     kinds = {v for _, v in verdicts}
     if len(kinds) == 1:
         return f"**{kinds.pop()}**"
-    parts = [f"{kind} ({', '.join(c for c, v in verdicts if v == kind)})"
+    parts = [f"{kind} ({' / '.join(c for c, v in verdicts if v == kind)})"
              for kind in (HOLDS, DOES_NOT_HOLD, INCONCLUSIVE) if kind in kinds]
     return "mixed: " + "; ".join(parts)
 

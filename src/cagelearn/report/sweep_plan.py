@@ -49,9 +49,9 @@ def planned_runs(name: str, seeds: int = 3, conf_dir: Path = SWEEP_CONF) -> int 
         grid = sweep_grid(name, conf_dir)
     except ValueError:
         return None
-    axes = [len(values.split(",")) for key, values in grid.items()
-            if key != "seed" or not takes_seed_list(name, grid)]
-    return math.prod(axes) * (seeds if takes_seed_list(name, grid) else 1)
+    seeded = takes_seed_list(name, grid)
+    axes = [len(values.split(",")) for key, values in grid.items() if key != "seed" or not seeded]
+    return math.prod(axes) * (seeds if seeded else 1)
 
 
 def sweep_arguments(name: str, scale: str, seeds: str, jobs: int,

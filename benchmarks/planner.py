@@ -6,11 +6,13 @@ Object sets (``--sets``):
 * ``cpu``: the test split of the ``cpu`` preset (``outputs/datasets/pc_band-cpu``, 30 objects);
 * ``real``: ``data/real_shapes`` (drawings and glyphs from outside the procedural families,
   read from their PNGs like ``eval.py task=acquisition query=PNG`` does);
-* ``shipped_val``, ``cpu_val``: the validation splits, the only objects the planner's defaults
-  were tuned on.
+* ``thin``: ``data/thin_parts`` (long thin parts and small objects, held out; polygons in
+  workspace units, read with ``keep_units=True``);
+* ``shipped_val``, ``cpu_val``, ``thin_tune``: the validation splits and
+  ``data/thin_parts_tune``, the only objects the planner's defaults were tuned on.
 
 Modes (``--modes``), each with the known objects of the set's dataset as transfer seeds (the
-shipped data's for ``real``):
+shipped data's for ``real`` and the thin parts):
 
 * ``labeller``: the planner with its coarse-labeller screen (the default);
 * ``networks``: the planner with the networks as the screen (``--mask``, ``--clearance``);
@@ -63,6 +65,7 @@ from cagelearn.plotting.io import save_figure
 from cagelearn.plotting.scene import draw_scene
 
 REAL_SHAPES = Path("data/real_shapes")
+THIN_PARTS = {"thin": Path("data/thin_parts"), "thin_tune": Path("data/thin_parts_tune")}
 CPU_PRESET = Path("outputs/datasets/pc_band-cpu")
 MODES = ("labeller", "networks", "robust", "no_refine", "no_transfer", "retrieval")
 
@@ -84,6 +87,12 @@ def targets(name: str, n_max: int | None) -> tuple[list[Target], DatasetStore]:
         for entry in manifest["objects"]:
             query = read_query(REAL_SHAPES / entry["file"])
             found.append(Target(entry["id"], query.disks, query.a_e))
+        return found[:n_max], DatasetStore.open(SHIPPED_DATASETS["pc_band"])
+    if name in THIN_PARTS:
+        root = THIN_PARTS[name]
+        entries = json.loads((root / "manifest.json").read_text())["objects"]
+        queries = [(e["id"], read_query(root / e["file"], keep_units=True)) for e in entries]
+        found = [Target(i, q.disks, q.a_e) for i, q in queries]
         return found[:n_max], DatasetStore.open(SHIPPED_DATASETS["pc_band"])
     base, _, split = name.partition("_")
     root = SHIPPED_DATASETS["pc_band"] if base == "shipped" else CPU_PRESET
@@ -240,7 +249,8 @@ def gallery(rows: Sequence[dict[str, Any]], objects: Sequence[Target], path: Pat
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", nargs="+", default=["shipped", "real"],
-                        choices=["shipped", "cpu", "real", "shipped_val", "cpu_val"])
+                        choices=["shipped", "cpu", "real", "thin", "shipped_val", "cpu_val",
+                                 "thin_tune"])
     parser.add_argument("--modes", nargs="+", default=["labeller", "retrieval"], choices=MODES)
     parser.add_argument("--samples", nargs="+", type=int, default=[2000],
                         help="PC-band samples per object (one run per value)")

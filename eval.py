@@ -8,18 +8,20 @@ the task wrote and the resolved config (``.hydra/config.yaml``).
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import os
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("PROJECT_ROOT", str(Path(__file__).resolve().parent))
 
 import hydra
-import torch
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig
@@ -32,15 +34,42 @@ log = logging.getLogger(__name__)
 RESULTS_FILE = "results.json"
 
 
+@contextmanager
+def loading_modules() -> Iterator[None]:
+    """Load modules without garbage collections, then freeze everything loaded: the modules
+    live until exit, and every later collection skips them (the interpreter's last one over
+    them took ~0.6 s of the query command here, the collections while they load ~0.3 s)."""
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        gc.enable()
+
+
+def torch_threads(task: EvalTask, setting: int | str | None) -> int | None:
+    """Apply ``num_threads`` to torch for a task that uses it (a task without networks says so
+    with ``uses_torch = False``; it then never imports torch); return torch's thread count
+    (None: torch is not used)."""
+    if not getattr(task, "uses_torch", True):
+        return None
+    import torch
+
+    num_threads = resolve_num_threads(setting)
+    if num_threads is not None:
+        torch.set_num_threads(num_threads)
+    return torch.get_num_threads()
+
+
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
     """Run the task of ``cfg`` (the composed ``conf/eval/eval.yaml``); return its results, also
     written to ``<paths.output_dir>/results.json``, with ``run/wall_s`` (the task's wall time,
-    s) and ``run/num_threads`` (torch threads of this process)."""
+    s) and ``run/num_threads`` (torch threads of this process; None where the task uses no
+    torch)."""
     started = time.perf_counter()
-    num_threads = resolve_num_threads(cfg.num_threads)
-    if num_threads is not None:
-        torch.set_num_threads(num_threads)
-    task: EvalTask = instantiate(cfg.task, _convert_="all")
+    with loading_modules():
+        task: EvalTask = instantiate(cfg.task, _convert_="all")
+        num_threads = torch_threads(task, cfg.num_threads)
     context = EvalContext(
         out_dir=Path(cfg.paths.output_dir),
         seed=int(cfg.seed),
@@ -51,8 +80,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     )
     context.out_dir.mkdir(parents=True, exist_ok=True)
     results = task.run(context)
-    results.update({"run/wall_s": time.perf_counter() - started,
-                    "run/num_threads": torch.get_num_threads()})
+    results.update({"run/wall_s": time.perf_counter() - started, "run/num_threads": num_threads})
     path = context.out_dir / RESULTS_FILE
     path.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
     log.info("results: %s", path)

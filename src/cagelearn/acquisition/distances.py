@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-import torch
 from numpy.typing import ArrayLike, NDArray
 
 
@@ -153,8 +152,8 @@ class HammingIndex:
         flat = q.reshape(q.shape[0], -1)
         n = flat.shape[1]
         areas = _row_counts(flat)
-        inside = torch.from_numpy(flat[:, self.support].astype(np.float32))  # (R, P)
-        dots = (inside @ torch.from_numpy(self.known).T).numpy().astype(np.float64)  # exact
+        inside = flat[:, self.support].astype(np.float32)  # (R, P)
+        dots = (inside @ self.known.T).astype(np.float64)  # exact: sums of 0/1 below 2**24
         xor = areas[:, None] + self.areas[None, :] - 2 * dots
         dm = (areas[:, None] - self.areas[None, :]) / n
         return xor / n - dm * dm

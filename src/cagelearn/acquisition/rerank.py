@@ -16,6 +16,7 @@ then the rest by ``p_cage``, highest first.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,7 +25,9 @@ from cagelearn.acquisition.known import Cages, KnownSet
 from cagelearn.acquisition.retrieval import Retrieval
 from cagelearn.acquisition.scoring import acquired_cages
 from cagelearn.acquisition.transfer import collision_free, tool_disk_list
-from cagelearn.pipeline import CagePipeline
+
+if TYPE_CHECKING:
+    from cagelearn.pipeline import CagePipeline
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from tqdm import tqdm
@@ -48,7 +48,6 @@ from cagelearn.acquisition.tables import (
 )
 from cagelearn.acquisition.transfer import CageOutcome, collision_free, judge, tool_disk_list
 from cagelearn.acquisition.views import DEFAULT_ROTATIONS, QueryViews, query_views
-from cagelearn.checkpoints import load_encoder
 from cagelearn.data.store import DatasetStore
 from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.proposals import (
@@ -57,12 +56,14 @@ from cagelearn.evaluation.proposals import (
     write_json_atomically,
     write_plan,
 )
-from cagelearn.pipeline import CagePipeline
 from cagelearn.planning import PlanBudget, PlanResult, TransferSource, plan_cages
 from cagelearn.planning.inputs import ObjectQuery, read_query
 from cagelearn.plotting.io import save_figure
 from cagelearn.sampling import MAX_TOOLS
 from cagelearn.tools import ToolKind
+
+if TYPE_CHECKING:  # torch and Lightning load only where the networks or the VAE are used
+    from cagelearn.pipeline import CagePipeline
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +84,11 @@ def load_metrics(names: Sequence[str], known: KnownSet, vae: str | Path, device:
     unknown = [n for n in names if n not in METRICS]
     if unknown or not names:
         raise ValueError(f"metrics must be a non-empty list of {METRICS}, got {list(names)}")
-    encoder = load_encoder(vae, device=device) if "vae" in names else None
+    encoder = None
+    if "vae" in names:
+        from cagelearn.checkpoints import load_encoder
+
+        encoder = load_encoder(vae, device=device)
     return {n: None if n == "random" else make_metric(n, known, encoder) for n in names}
 
 
@@ -249,6 +254,14 @@ class AcquisitionTask:
         self.n_resamples = n_resamples
         self.confidence = float(confidence)
         self.compare = list(compare)
+
+    @property
+    def uses_torch(self) -> bool:
+        """False for a ``query`` planned with the coarse screen and a non-VAE transfer metric:
+        no network runs, so ``eval.py`` never imports torch (the fast command line)."""
+        return not (self.query is not None and self.proposer == "planner"
+                    and self.planner_options["screen"] == "coarse"
+                    and self.rerank_metric != "vae")
 
     def _kinds(self, known: KnownSet) -> tuple[ToolKind, ...]:
         """The planner's tool kinds: ``tool_kinds`` by name among the dataset's."""

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
-from cagelearn.checkpoints import ModelRef
-from cagelearn.pipeline import CagePipeline
+if TYPE_CHECKING:  # torch and Lightning load only when a task asks for the networks
+    from cagelearn.checkpoints import ModelRef
+    from cagelearn.pipeline import CagePipeline
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,8 @@ class EvalContext:
     def pipeline(self, threshold: float | None = None) -> CagePipeline:
         """The CagePipeline of the two networks, its p_cage calibrated when the mask network
         carries a calibration; ``threshold`` None: the calibrated one (else 0.5)."""
+        from cagelearn.pipeline import CagePipeline
+
         return CagePipeline.from_checkpoints(
             self.mask_model, self.clearance_model, device=self.device, threshold=threshold
         )
@@ -41,6 +44,8 @@ class EvalContext:
 
 class EvalTask(Protocol):
     """An evaluation task: ``run`` writes its outputs into ``context.out_dir`` and returns the
-    JSON-serialisable results."""
+    JSON-serialisable results. A task that runs no network may say so with an attribute
+    ``uses_torch = False``: ``eval.py`` then leaves torch unimported (its start-up alone takes
+    seconds)."""
 
     def run(self, context: EvalContext) -> dict[str, Any]: ...

@@ -27,7 +27,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,7 +36,6 @@ from cagelearn.acquisition.known import KnownSet
 from cagelearn.caging.grid import DEFAULT_CELLS_PER_RADIUS
 from cagelearn.caging.labels import CageLabel
 from cagelearn.geometry import WORKSPACE_HALF, Disks, as_disks, bounding_radius
-from cagelearn.pipeline import CagePipeline
 from cagelearn.planning.candidates import (
     CandidatePool,
     TransferSource,
@@ -66,6 +65,9 @@ from cagelearn.planning.robustness import (
 )
 from cagelearn.sampling import MAX_TOOLS, Configurations, band_limits, sample_configurations
 from cagelearn.tools import ToolKind, default_tool_kinds
+
+if TYPE_CHECKING:  # the networks (torch, Lightning) load only where screen='networks' uses them
+    from cagelearn.pipeline import CagePipeline
 
 SCREENS = ("coarse", "networks")
 RANKINGS = ("quality", "robust")

@@ -22,6 +22,8 @@ RING = [np.array([[4.0 * np.cos(a), 4.0 * np.sin(a), 1.6]])
         for a in np.linspace(0, 2 * np.pi, 12, endpoint=False)]
 """Twelve disk tools on a circle of radius 4, overlapping: closed around a unit disk."""
 DISK = np.array([[0.0, 0.0, 1.0]])
+FIRST_STEP = 0.05 / 4
+"""The first physics step at step 1: Box2D takes 4 per 0.05 s stride (1.41 / 0.375 units)."""
 
 
 def _context(out: Path) -> EvalContext:
@@ -42,9 +44,9 @@ def test_penetration_of_disk_pairs():
 def test_a_closed_ring_holds_under_both_tests():
     params = ShakeParams(t_max=1.0)
     rec = shake_trial(DISK, RING, params, np.random.default_rng(0))
-    assert rec.escape_s == {"hull": 1.0, "separated": 1.0}
+    assert rec.escape_s == {"hull": 1.0, "literal": 1.0, "separated": 1.0}
     assert all(0.0 <= d < 1.0 for d in rec.penetration.values())  # pushed, not through
-    for test in ("hull", "separated"):
+    for test in ("hull", "literal", "separated"):
         p = ShakeParams(t_max=1.0, escape_test=test)
         assert escape_time(DISK, RING, p, np.random.default_rng(0)) == 1.0
 
@@ -53,24 +55,24 @@ def test_no_tools_nearby_escapes_at_once_under_both_tests():
     far = [np.array([[40.0, -3.0, 1.0]]), np.array([[40.0, 3.0, 1.0]]),
            np.array([[43.0, 0.0, 1.0]])]
     rec = shake_trial(DISK, far, ShakeParams(t_max=1.0), np.random.default_rng(0))
-    assert rec.escape_s["hull"] == pytest.approx(0.01)
-    assert rec.escape_s["separated"] == pytest.approx(0.01)
-    assert rec.penetration == {"hull": 0.0, "separated": 0.0}
+    assert rec.escape_s["hull"] == pytest.approx(FIRST_STEP)
+    assert rec.escape_s["separated"] == pytest.approx(FIRST_STEP)
+    assert rec.penetration == {"hull": 0.0, "literal": 0.0, "separated": 0.0}
     p = ShakeParams(t_max=1.0, escape_test="separated")
-    assert escape_time(DISK, far, p, np.random.default_rng(0)) == pytest.approx(0.01)
+    assert escape_time(DISK, far, p, np.random.default_rng(0)) == pytest.approx(FIRST_STEP)
 
 
 def test_separated_is_stricter_and_the_tests_do_not_change_the_physics():
     side = [np.array([[3.0, -3.0, 1.0]]), np.array([[3.0, 3.0, 1.0]]), np.array([[6.0, 0, 1.0]])]
     rec = shake_trial(DISK, side, ShakeParams(t_max=1.0), np.random.default_rng(0))
-    assert rec.escape_s["hull"] == pytest.approx(0.01)
-    assert rec.escape_s["separated"] > 0.01
+    assert rec.escape_s["hull"] == pytest.approx(FIRST_STEP)
+    assert rec.escape_s["separated"] > FIRST_STEP
     gate = RING[:10]  # two disks missing: a gate the disk fits through
     params = ShakeParams(t_max=3.0, step=2.0)
     for k in range(4):
         both = shake_trial(DISK, gate, params, np.random.default_rng([0, k]), snapshots=True)
         assert both.escape_s["hull"] <= both.escape_s["separated"]
-        for test in ("hull", "separated"):
+        for test in ("hull", "literal", "separated"):
             alone = escape_time(DISK, gate, ShakeParams(t_max=3.0, step=2.0, escape_test=test),
                                 np.random.default_rng([0, k]))
             assert alone == both.escape_s[test]

@@ -39,7 +39,8 @@ def test_closed_ring_never_lets_go_and_an_open_side_does():
     assert escape_time(DISK, RING, params, np.random.default_rng(0)) == 1.0
     # tools all on one side: the centre is outside their hull after the first physics step
     side = [np.array([[3.0, -3.0, 1.0]]), np.array([[3.0, 3.0, 1.0]]), np.array([[6.0, 0, 1.0]])]
-    assert escape_time(DISK, side, params, np.random.default_rng(0)) == pytest.approx(0.01)
+    # Box2D takes 4 physics steps per 0.05 s stride at step 1 (1.41 / 0.375 units)
+    assert escape_time(DISK, side, params, np.random.default_rng(0)) == pytest.approx(0.0125)
 
 
 def test_shaking_is_deterministic_given_the_seed():
@@ -88,3 +89,54 @@ def test_pearson_interval_is_the_fisher_z_interval():
     assert low == pytest.approx(np.tanh(np.arctanh(r) - half), abs=1e-6)
     assert high == pytest.approx(np.tanh(np.arctanh(r) + half), abs=1e-6)
     assert pearson_interval(a[:3], b[:3]) is None
+
+
+def test_partial_correlation_removes_a_shared_cause():
+    from cagelearn.evaluation.escape import binned_pearson, partial_pearson, pearson
+
+    rng = np.random.default_rng(0)
+    size = rng.uniform(0, 10, 400)  # a formation radius driving both
+    a, b = size + rng.normal(0, 1, 400), size + rng.normal(0, 1, 400)
+    assert pearson(a, b) > 0.85
+    part = partial_pearson(a, b, size)
+    assert abs(part["r"]) < 0.15 and part["ci95"][0] < 0 < part["ci95"][1]
+    # terciles only partly control (the size still spreads within each): weaker than 0.90
+    assert all(abs(row["r"]) < 0.7 and row["n"] > 100 for row in binned_pearson(a, b, size))
+    c = a + 3 * b  # related beyond the shared cause
+    assert partial_pearson(c, b, size)["ci95"][0] > 0.5
+
+
+def test_escape_task_reports_the_simulations_error_and_hold_rates(tmp_path):
+    context = EvalContext(out_dir=tmp_path, seed=0, data_root=Path("unused"),
+                          mask_model=Path("unused"), clearance_model=Path("unused"))
+    task = EscapeTask(objects=["disk"], n_configs=3, trials=3, t_max=1.0, workers=1,
+                      use_pipeline=False, escape_tests=["hull", "literal", "separated"])
+    out = task.run(context)
+    row = out["objects"]["disk"]
+    assert out["engine"] == "box2d" and row["overlap"]["trials"] == 9
+    assert row["overlap"]["trials_over_tolerance"] == 0 and row["overlap"]["max"] < 0.05
+    for test in ("hull", "literal", "separated"):
+        stats = row["by_test"][test]
+        held = np.array(stats["per_config"]["hold_rate"])
+        assert held.shape == (3,) and np.all((held >= 0) & (held <= 1))
+        assert stats["mean_hold_rate"] == pytest.approx(held.mean())
+        assert len(stats["per_config"]["formation_radius"]) == 3
+
+
+def test_a_killed_escape_run_resumes_from_its_kept_trials(tmp_path):
+    small = {"objects": ["disk"], "n_configs": 3, "trials": 2, "t_max": 0.5, "workers": 1,
+             "use_pipeline": False, "resume_dir": str(tmp_path / "kept")}
+
+    def run(name):
+        context = EvalContext(out_dir=tmp_path / name, seed=0, data_root=Path("unused"),
+                              mask_model=Path("unused"), clearance_model=Path("unused"))
+        context.out_dir.mkdir()
+        return EscapeTask(**small).run(context)["objects"]["disk"]["per_config"]
+
+    first = run("first")
+    kept = sorted((tmp_path / "kept").glob("*.npy"))
+    assert len(kept) == 3
+    kept[0].write_bytes(b"half a file")  # a kill mid-write never leaves this, but a disk might
+    kept[1].unlink()
+    again = run("again")
+    assert again == first and len(list((tmp_path / "kept").glob("*.npy"))) == 3

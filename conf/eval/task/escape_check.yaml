@@ -11,7 +11,8 @@ trials: 30            # shaking trials per configuration
 alpha: 0.05           # seconds between random steps; the rest of the simulation as task=escape
 step: 2.0
 t_max: 10.0
-substeps: 5
+substeps: null
+engine: box2d
 damping: 0.2
 friction: 0.6
 independent: false

@@ -24,16 +24,18 @@ import multiprocessing
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import pearsonr, spearmanr
+from scipy.stats import norm, pearsonr, spearmanr
 from tqdm import tqdm
 
 from cagelearn.caging import label_batch
 from cagelearn.evaluation.context import EvalContext
+from cagelearn.evaluation.resume import TrialStore, job_key
 from cagelearn.evaluation.scenes import NamedObject, named_objects
 from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD
 from cagelearn.geometry import Disks
@@ -95,13 +97,15 @@ def _trials(
     job: tuple[int, int], obj: Disks, tools: list[Disks], params: ShakeParams, seed: int,
     trials: int, tests: Sequence[str] = ("hull",),
 ) -> tuple[tuple[int, int], NDArray[np.float64]]:
-    """Worker: escape times ``(trials, len(tests))`` (s) of configuration ``job = (object,
-    config)``, every trial watched by each escape test of ``tests`` (trial ``t`` seeded by
+    """Worker: ``(trials, len(tests) + 1)``: per trial of configuration ``job = (object,
+    config)`` its escape time (s) under each escape test of ``tests``, then its deepest
+    object-tool overlap relative to the smaller radius (trial ``t`` seeded by
     ``[seed, object, config, t]``)."""
     o, c = job
-    times = [shake_trial(obj, tools, params, np.random.default_rng([seed, o, c, t]), tests,
-                         measure=False).escape_s for t in range(trials)]
-    return job, np.array([[record[test] for test in tests] for record in times])
+    records = [shake_trial(obj, tools, params, np.random.default_rng([seed, o, c, t]), tests)
+               for t in range(trials)]
+    return job, np.array([[r.escape_s[test] for test in tests] + [r.deepest_relative]
+                          for r in records])
 
 
 def pearson(a: NDArray[np.float64], b: NDArray[np.float64]) -> float | None:
@@ -119,6 +123,53 @@ def pearson_interval(a: NDArray[np.float64], b: NDArray[np.float64],
         return None
     interval = pearsonr(a, b).confidence_interval(confidence)
     return [float(interval.low), float(interval.high)]
+
+
+def partial_pearson(a: NDArray[np.float64], b: NDArray[np.float64], z: NDArray[np.float64],
+                    confidence: float = 0.95) -> dict[str, Any] | None:
+    """The partial correlation of ``a`` and ``b`` given ``z`` (all ``(n,)``) with its Fisher-z
+    ``confidence`` interval (``n - 4`` degrees of freedom); None where a correlation is
+    undefined or ``n < 5``."""
+    r_ab, r_az, r_bz = pearson(a, b), pearson(a, z), pearson(b, z)
+    if a.size < 5 or None in (r_ab, r_az, r_bz) or max(abs(r_az), abs(r_bz)) >= 1:
+        return None
+    r = (r_ab - r_az * r_bz) / np.sqrt((1 - r_az ** 2) * (1 - r_bz ** 2))
+    r = float(np.clip(r, -1 + 1e-12, 1 - 1e-12))
+    half = norm.ppf(0.5 + confidence / 2) / np.sqrt(a.size - 4)
+    return {"r": r, "ci95": [float(np.tanh(np.arctanh(r) - half)),
+                             float(np.tanh(np.arctanh(r) + half))]}
+
+
+def binned_pearson(a: NDArray[np.float64], b: NDArray[np.float64], z: NDArray[np.float64],
+                   bins: int = 3) -> list[dict[str, Any]]:
+    """Pearson r of ``a`` and ``b`` within each of ``bins`` quantile bins of ``z``: rows
+    ``{"z_range", "n", "r", "ci95"}``."""
+    edges = np.quantile(z, np.linspace(0, 1, bins + 1))
+    which = np.clip(np.searchsorted(edges, z, side="right") - 1, 0, bins - 1)
+    return [{"z_range": [float(edges[k]), float(edges[k + 1])], "n": int(np.sum(which == k)),
+             "r": pearson(a[which == k], b[which == k]),
+             "ci95": pearson_interval(a[which == k], b[which == k])} for k in range(bins)]
+
+
+def formation_radii(tools: Sequence[Sequence[Disks]]) -> NDArray[np.float64]:
+    """Per configuration, the radius of the tools' bounding circle about their mean disk centre
+    (units): the size of the formation, which the escape tests' travel depends on."""
+    out = []
+    for parts in tools:
+        disks = np.concatenate(parts)
+        centre = disks[:, :2].mean(axis=0)
+        out.append(float(np.max(np.hypot(*(disks[:, :2] - centre).T) + disks[:, 2])))
+    return np.array(out)
+
+
+def overlap_stats(overlap: NDArray[np.float64], tolerance: float) -> dict[str, Any]:
+    """The simulation's error over trials: ``overlap`` holds each trial's deepest object-tool
+    overlap relative to the smaller radius; max, p99, median and the trials above
+    ``tolerance`` (flagged, never hidden)."""
+    flat = overlap.reshape(-1)
+    return {"max": float(flat.max()), "p99": float(np.percentile(flat, 99)),
+            "median": float(np.median(flat)), "tolerance": tolerance,
+            "trials_over_tolerance": int(np.sum(flat > tolerance)), "trials": int(flat.size)}
 
 
 class EscapeTask:
@@ -139,15 +190,18 @@ class EscapeTask:
         sample_batch, max_samples: configurations drawn per round / at most, per object.
         use_pipeline: also correlate with the Q_cl of CageClearanceNN (needs the models).
         setting: a name for the run (``default`` or ``full``, see ``escape_full.yaml``).
+        resume_dir: keep each configuration's trials there as they finish (a rerun with the
+            same directory skips them: a long run survives a kill); None: keep nothing.
     """
 
     def __init__(
         self, objects: list[str] | None = None, n_configs: int = 8, trials: int = 100,
-        alpha: float = 0.05, step: float = 2.0, t_max: float = 10.0, substeps: int = 5,
+        alpha: float = 0.05, step: float = 2.0, t_max: float = 10.0, substeps: int | None = None,
         damping: float = 0.2, friction: float = 0.6, independent: bool = False,
-        workers: int = 2, sample_batch: int = 500,
+        engine: str = "box2d", workers: int = 2, sample_batch: int = 500,
         max_samples: int = 20_000, use_pipeline: bool = True, setting: str = "default",
         escape_tests: Sequence[str] = ("hull",), require_inside: bool = True,
+        resume_dir: str | None = None,
     ) -> None:
         self.objects = list(objects or PAPER_OBJECTS)
         for name, value in [("n_configs", n_configs), ("trials", trials), ("workers", workers),
@@ -155,7 +209,8 @@ class EscapeTask:
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be a positive int, got {value!r}")
         self.params = ShakeParams(alpha=alpha, step=step, t_max=t_max, substeps=substeps,
-                                  damping=damping, friction=friction, independent=independent)
+                                  damping=damping, friction=friction, independent=independent,
+                                  engine=engine)
         self.tests = tuple(escape_tests)
         if not self.tests or set(self.tests) - set(ESCAPE_TESTS):
             raise ValueError(f"escape_tests must be a non-empty list of {ESCAPE_TESTS}, got "
@@ -167,6 +222,7 @@ class EscapeTask:
         self.n_configs, self.trials, self.workers = n_configs, trials, workers
         self.sample_batch, self.max_samples = sample_batch, max_samples
         self.use_pipeline, self.setting = use_pipeline, setting
+        self.resume_dir = resume_dir
 
     def _objects_and_cages(self, seed: int) -> tuple[list[NamedObject], list[CageSet]]:
         """The named objects and their C_cage configurations (object ``o`` drawn from
@@ -185,12 +241,14 @@ class EscapeTask:
     def run(self, context: EvalContext) -> dict[str, Any]:
         objects, cages = self._objects_and_cages(context.seed)
         worker = functools.partial(_trials, tests=self.tests)
-        times = self._simulate(objects, cages, context.seed, worker=worker)  # (C, trials, T)
+        results = self._simulate(objects, cages, context.seed, worker=worker)  # (C, trials, T+1)
         q_net = self._predicted_q(context, objects, cages) if self.use_pipeline else None
 
         rows = {}
         for o, (obj, cage) in enumerate(zip(objects, cages, strict=True)):
-            by_test = {test: self._test_stats(times[o][:, :, k], cage,
+            times, overlap = results[o][:, :, :-1], results[o][:, :, -1]
+            radius = formation_radii(cage.tools)
+            by_test = {test: self._test_stats(times[:, :, k], cage, radius,
                                               None if q_net is None else q_net[o])
                        for k, test in enumerate(self.tests)}
             rows[obj.name] = {
@@ -198,11 +256,14 @@ class EscapeTask:
                 "sampled": cage.sampled,
                 "q_cl_range": [float(cage.q_cl.min()), float(cage.q_cl.max())],
                 "complete_cages": int(np.sum(cage.q_cl == 0)),
+                "overlap": overlap_stats(overlap, self.params.overlap_tolerance),
                 **by_test[self.tests[0]],
                 **({"by_test": by_test} if len(self.tests) > 1 else {}),
             }
-            log.info("%s over %d configurations: %s", obj.name, len(cage.tools), ", ".join(
-                f"{test}: r(Q_cl) {row['pearson_q_cl']}" for test, row in by_test.items()))
+            log.info("%s over %d configurations (deepest overlap %.3f of the smaller radius): "
+                     "%s", obj.name, len(cage.tools), rows[obj.name]["overlap"]["max"],
+                     ", ".join(f"{test}: r(Q_cl) {row['pearson_q_cl']}"
+                               for test, row in by_test.items()))
         save_figure(escape_figure(objects, cages, rows, self.tests),
                     context.out_dir / FIGURE_FILE)
         rs = [r["pearson_q_cl"] for r in rows.values() if r["pearson_q_cl"] is not None]
@@ -211,6 +272,9 @@ class EscapeTask:
             "trials": self.trials,
             "t_max_s": self.params.t_max,
             "alpha_s": self.params.alpha,
+            "step": self.params.step,
+            "engine": self.params.engine,
+            "overlap_tolerance": self.params.overlap_tolerance,
             "escape_tests": list(self.tests),
             "require_inside": self.require_inside,
             "objects": rows,
@@ -219,13 +283,17 @@ class EscapeTask:
         }
 
     def _test_stats(self, times: NDArray[np.float64], cage: CageSet,
-                    q_net: NDArray[np.float64] | None) -> dict[str, Any]:
+                    radius: NDArray[np.float64], q_net: NDArray[np.float64] | None
+                    ) -> dict[str, Any]:
         """The statistics of one escape test's times ``(configs, trials)`` (s): normalised mean
         and variance, escape fractions (all, complete cages), Pearson r of the mean escape time
         with Q_cl (its Fisher-z interval), with CageClearanceNN's Q_cl ``q_net`` ``(configs,)``
-        and with the clearance; the per-configuration values."""
-        norm = times / self.params.t_max
-        mean, var = norm.mean(axis=1), norm.var(axis=1)
+        and with the clearance; the hold rate (trials not escaped by ``t_max``) and its r with
+        Q_cl; both controlled for the formation radius ``radius`` ``(configs,)`` (partial r,
+        and r within its terciles); the per-configuration values."""
+        normalised = times / self.params.t_max
+        mean, var = normalised.mean(axis=1), normalised.var(axis=1)
+        held = np.mean(times >= self.params.t_max, axis=1)
         complete = cage.q_cl == 0
         return {
             "mean_escape_normalised": float(mean.mean()),
@@ -236,12 +304,21 @@ class EscapeTask:
                                                 if complete.any() else None),
             "pearson_q_cl": pearson(mean, cage.q_cl),
             "pearson_q_cl_ci95": pearson_interval(mean, cage.q_cl),
+            "partial_q_cl_given_radius": partial_pearson(mean, cage.q_cl, radius),
+            "pearson_q_cl_by_radius": binned_pearson(mean, cage.q_cl, radius),
             "pearson_q_cl_predicted": None if q_net is None else pearson(mean, q_net),
             "pearson_eps_col": pearson(mean, cage.eps_col),
+            "pearson_radius": pearson(mean, radius),
+            "mean_hold_rate": float(held.mean()),
+            "complete_cages_hold_rate": float(held[complete].mean()) if complete.any() else None,
+            "hold_rate_pearson_q_cl": pearson(held, cage.q_cl),
+            "hold_rate_pearson_q_cl_ci95": pearson_interval(held, cage.q_cl),
+            "hold_rate_partial_q_cl_given_radius": partial_pearson(held, cage.q_cl, radius),
             "spearman_mean_variance": None if np.ptp(mean) == 0 or np.ptp(var) == 0
             else float(spearmanr(mean, var).statistic),
             "per_config": {"q_cl": cage.q_cl.tolist(), "mean": mean.tolist(),
-                           "variance": var.tolist(),
+                           "variance": var.tolist(), "hold_rate": held.tolist(),
+                           "formation_radius": radius.tolist(),
                            **({} if q_net is None else {"q_cl_predicted": q_net.tolist()})},
         }
 
@@ -252,30 +329,49 @@ class EscapeTask:
     ) -> list[NDArray[np.float64]]:
         """Per object, one ``worker(job, object_disks, tools, params, seed, trials)`` result per
         configuration stacked, over ``workers`` processes: with the default :func:`_trials`,
-        escape times ``(configs, trials)`` in seconds. ``worker`` must be a module-level
-        function (spawned processes import it); ``params`` default ``self.params``."""
+        ``(configs, trials, tests + 1)`` escape times (s) and deepest overlaps. ``worker`` must
+        be a module-level function (spawned processes import it); ``params`` default
+        ``self.params``. With ``resume_dir``, each configuration's result is kept there as it
+        finishes, and a rerun skips those already kept."""
         params = self.params if params is None else params
+        store = None if self.resume_dir is None else TrialStore(Path(self.resume_dir))
         results: dict[tuple[int, int], NDArray[np.float64]] = {}
-        jobs = [((o, c), objects[o].disks, tools)
-                for o, cage in enumerate(cages) for c, tools in enumerate(cage.tools)]
+        keys: dict[tuple[int, int], str] = {}
+        jobs = []
+        for o, cage in enumerate(cages):
+            for c, tools in enumerate(cage.tools):
+                keys[o, c] = job_key(objects[o].disks, tools, params, seed, (o, c),
+                                     self.trials, worker)
+                kept = None if store is None else store.get(keys[o, c])
+                if kept is None:
+                    jobs.append(((o, c), objects[o].disks, tools))
+                else:
+                    results[o, c] = kept
+        if store is not None and results:
+            log.info("resuming: %d of %d configurations already shaken in %s", len(results),
+                     len(keys), self.resume_dir)
         bar = tqdm(total=len(jobs), desc="shaking", unit="config")
+
+        def keep(job: tuple[int, int], result: NDArray[np.float64]) -> None:
+            results[job] = result
+            if store is not None:
+                store.put(keys[job], result)
+            bar.update()
+
         if self.workers == 1:
             for j, d, t in jobs:
-                job, result = worker(j, d, t, params, seed, self.trials)
-                results[job] = result
-                bar.update()
+                keep(*worker(j, d, t, params, seed, self.trials))
         else:
             context = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(self.workers, mp_context=context) as pool:
                 futures = [pool.submit(worker, j, d, t, params, seed, self.trials)
                            for j, d, t in jobs]
                 for future in as_completed(futures):
-                    job, result = future.result()
-                    results[job] = result
-                    bar.update()
+                    keep(*future.result())
         bar.close()
         return [np.stack([results[o, c] for c in range(len(cage.tools))]) if cage.tools
-                else np.zeros((0, self.trials)) for o, cage in enumerate(cages)]
+                else np.zeros((0, self.trials, len(self.tests) + 1))
+                for o, cage in enumerate(cages)]
 
     def _predicted_q(
         self, context: EvalContext, objects: list[NamedObject], cages: list[CageSet]

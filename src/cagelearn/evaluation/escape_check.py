@@ -274,10 +274,12 @@ class EscapeCheckTask(EscapeTask):
 
     def __init__(
         self, objects: list[str] | None = None, n_configs: int = 60, trials: int = 30,
-        alpha: float = 0.05, step: float = 2.0, t_max: float = 10.0, substeps: int = 5,
+        alpha: float = 0.05, step: float = 2.0, t_max: float = 10.0,
+        substeps: int | None = None,
         damping: float = 0.2, friction: float = 0.6, independent: bool = False,
-        workers: int = 2, sample_batch: int = 500, max_samples: int = 20_000,
-        require_inside: bool = False, rrt_configs: int = 20, rrt_iterations: int = 10_000,
+        engine: str = "box2d", workers: int = 2, sample_batch: int = 500,
+        max_samples: int = 20_000, require_inside: bool = False, rrt_configs: int = 20,
+        rrt_iterations: int = 10_000,
         rrt_tol: float = 0.05, fastest: int = 6, penetration_tol: float = 0.02,
         knob_substeps: int | None = None, knob_step: float | None = None,
         setting: str = "check",
@@ -285,7 +287,7 @@ class EscapeCheckTask(EscapeTask):
         super().__init__(
             objects=list(objects or ["clench"]), n_configs=n_configs, trials=trials, alpha=alpha,
             step=step, t_max=t_max, substeps=substeps, damping=damping, friction=friction,
-            independent=independent, workers=workers, sample_batch=sample_batch,
+            independent=independent, engine=engine, workers=workers, sample_batch=sample_batch,
             max_samples=max_samples, use_pipeline=False, setting=setting,
             escape_tests=("separated",),  # its own worker watches every test
             require_inside=require_inside,

@@ -38,7 +38,7 @@ CLASSES = ("open", "partial", "complete")
 TESTS = ("literal", "separated")
 
 
-def draw_classes(obj: Any, per_class: int, rng: np.random.Generator, max_samples: int = 30_000
+def draw_classes(obj: Any, per_class: int, rng: np.random.Generator, max_samples: int = 20_000
                  ) -> dict[str, list[list[np.ndarray]]]:
     """Up to ``per_class`` PC-band configurations of ``obj`` in each of :data:`CLASSES`."""
     kinds = default_tool_kinds()

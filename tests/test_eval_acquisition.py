@@ -127,7 +127,13 @@ def check_planned(tmp_path: Path, n_expected: int) -> dict:
     from cagelearn.caging import label
 
     content = json.loads((tmp_path / "proposals.json").read_text())
-    assert content["proposer"] == "planner" and content["reason"] is None
+    assert content["proposer"] == "planner"
+    top = content["proposals"][0]
+    # query mode shakes the best proposals: a weak best is said, never shown like a good one
+    assert top["hold_rate"]["trials"] == content["settings"]["hold_trials"]
+    assert top["weak"] == (top["hold_rate"]["rate"] < 0.5)
+    assert content["reason"] is None if not top["weak"] else content["reason"].startswith(
+        "weak cage: the best verified cage holds the object in only")
     assert len(content["proposals"]) == n_expected
     obj = np.array(content["object_disks"])
     for rank, p in enumerate(content["proposals"], start=1):

@@ -36,8 +36,9 @@ def test_hull_distance_is_the_signed_distance_to_a_convex_polygon():
 
 def test_scene_checks_move_the_object_and_find_overlaps_and_the_hull_gap():
     tools = np.array([[3.0, 0.0, 1.0]])
-    depth, relative, gap = scene_checks(DISK, 1.5, 0.0, 0.3, tools, np.array([[3.0, 0.0]]),
-                                        1.0)
+    # the tools and their hull given at (2, -1) and shifted by (1, 1): at (3, 0)
+    depth, relative, gap = scene_checks(DISK, 1.5, 0.0, 0.3, tools - [1.0, 1.0, 0.0],
+                                        np.array([[2.0, -1.0]]), 1.0, 1.0, 1.0)
     assert depth == pytest.approx(0.5) and relative == pytest.approx(0.5)
     assert gap == pytest.approx(-0.5)
     assert penetration(DISK, tools) == (0.0, 0.0)

@@ -4,7 +4,7 @@ escape randomly shaken caging tools?
 For each named object (the paper's disk, clench, cone, balloon animal and hook), PC-band
 configurations are sampled and labelled by the grid labeller until ``n_configs`` C_cage
 configurations are found whose object centre starts inside the convex hull of the tool disk
-centres (otherwise the escape test fires at once). Each is shaken ``trials`` times in pymunk
+centres (otherwise the escape test fires at once). Each is shaken ``trials`` times (Box2D)
 (:mod:`cagelearn.simulation`); a trial's escape time is normalised by ``t_max`` to [0, 1].
 
 Per object: the mean and variance of the normalised escape time per configuration and the

@@ -63,6 +63,10 @@ def plan_caption(entry: Mapping[str, Any]) -> str:
     rob = entry.get("robustness")
     if rob:
         text += f", {rob['n_in_cage']}/{rob['n_poses']} poses"
+    hold = entry.get("hold_rate")
+    if hold:
+        text += f"\nholds {hold['held']}/{hold['trials']} shakes" + (" (weak)" if entry.get("weak")
+                                                                    else "")
     return text
 
 
@@ -99,7 +103,8 @@ def write_plan(out_dir: Path, query: ObjectQuery, result: PlanResult,
         "n_proposals": len(plan["proposals"]),
         "reason": result.reason,
         "best": None if best is None else {k: best[k] for k in
-                                            ("certificate", "robustness", "provenance")},
+                                            ("certificate", "robustness", "hold_rate", "weak",
+                                             "provenance")},
         "stats": plan["stats"],
         "files": [path.name, figure.name],
     }

@@ -110,17 +110,19 @@ def _overlaps(obj: NDArray[np.float64], tools: NDArray[np.float64], hull: NDArra
 
 @numba.njit(cache=True, nogil=True)
 def scene_checks(obj_local: NDArray[np.float64], x: float, y: float, angle: float,
-                 tools: NDArray[np.float64], hull: NDArray[np.float64], hull_radius: float
-                 ) -> tuple[float, float, float]:
+                 tools: NDArray[np.float64], hull: NDArray[np.float64], hull_radius: float,
+                 tx: float, ty: float) -> tuple[float, float, float]:
     """The object's disks ``obj_local`` ``(N, 3)`` at pose ``(x, y, angle)`` against the tool
-    disks ``tools`` ``(M, 3)`` (world): deepest overlap (units), deepest relative overlap, and
-    the least gap of an object disk to the tools' hull (``hull`` ``(V, 2)`` of tool centres
-    grown by ``hull_radius``): > 0 when every object disk lies outside it."""
+    disks ``tools`` ``(M, 3)`` shifted by ``(tx, ty)`` (units): deepest overlap (units), deepest
+    relative overlap, and the least gap of an object disk to the tools' hull (``hull``
+    ``(V, 2)`` of tool centres, shifted alike, grown by ``hull_radius``): > 0 when every object
+    disk lies outside it. The object is moved into the tools' frame, so the shift costs
+    nothing."""
     c, s = math.cos(angle), math.sin(angle)
-    world = np.empty_like(obj_local)
+    moved = np.empty_like(obj_local)
     for i in range(obj_local.shape[0]):
         px, py = obj_local[i, 0], obj_local[i, 1]
-        world[i, 0] = c * px - s * py + x
-        world[i, 1] = s * px + c * py + y
-        world[i, 2] = obj_local[i, 2]
-    return _overlaps(world, tools, hull, hull_radius)
+        moved[i, 0] = c * px - s * py + x - tx
+        moved[i, 1] = s * px + c * py + y - ty
+        moved[i, 2] = obj_local[i, 2]
+    return _overlaps(moved, tools, hull, hull_radius)

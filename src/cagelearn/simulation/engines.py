@@ -47,8 +47,9 @@ class PhysicsWorld(Protocol):
         """The object's pose ``(x, y, angle)``: a disk at ``p`` at the start is now at
         ``R(angle) p + (x, y)`` (units, radians)."""
 
-    def tool_positions(self) -> NDArray[np.float64]:
-        """``(K, 2)``: each tool's reference point (its mean disk centre at the start), units."""
+    def tool_positions(self, first: bool = False) -> NDArray[np.float64]:
+        """``(K, 2)``: each tool's reference point (its mean disk centre at the start), units;
+        ``first``: only the first tool's, ``(1, 2)`` (a rigid formation moves as it does)."""
 
 
 def _damping_rate(kept_per_second: float) -> float:
@@ -93,8 +94,9 @@ class Box2DWorld:
         x, y = self._body.position
         return x / BOX2D_SCALE, y / BOX2D_SCALE, self._body.angle
 
-    def tool_positions(self) -> NDArray[np.float64]:
-        return np.array([tuple(b.position) for b in self._tools]) / BOX2D_SCALE
+    def tool_positions(self, first: bool = False) -> NDArray[np.float64]:
+        bodies = self._tools[:1] if first else self._tools
+        return np.array([tuple(b.position) for b in bodies]) / BOX2D_SCALE
 
 
 class PymunkWorld:
@@ -144,8 +146,9 @@ class PymunkWorld:
         x, y = self._body.position
         return x, y, self._body.angle
 
-    def tool_positions(self) -> NDArray[np.float64]:
-        return np.array([tuple(b.position) for b in self._tools])
+    def tool_positions(self, first: bool = False) -> NDArray[np.float64]:
+        bodies = self._tools[:1] if first else self._tools
+        return np.array([tuple(b.position) for b in bodies])
 
 
 def make_world(object_disks: Disks, tools: list[Disks], params: ShakeParams) -> PhysicsWorld:

@@ -127,20 +127,19 @@ class _Monitor:
 
     def _tools_now(self) -> tuple[Disks, NDArray[np.float64], NDArray[np.float64], float,
                                   NDArray[np.float64]]:
-        """Tool disks (world), their centres' hull, the bounding circle's centre and radius,
+        """Tool disks and their centres' hull, both to be shifted by the returned shift (the
+        rigid formation's displacement, or 0), the bounding circle's centre and radius (world),
         and the tools' mean displacement."""
-        positions = self.world.tool_positions()
-        moved = positions - self.start
-        offset = moved.mean(axis=0)
         if self.rigid:  # the formation moves as one: shift what was computed at the start
-            tools = self.tools0.copy()
-            tools[:, :2] += moved[0]
-            return tools, self.hull0 + moved[0], self.centroid0 + moved[0], self.extent0, offset
+            shift = self.world.tool_positions(first=True)[0] - self.start[0]
+            return self.tools0, self.hull0, shift, self.extent0, shift
+        positions = self.world.tool_positions()
         tools = self.tool_local.copy()
         tools[:, :2] += positions[self.tool_of]
         centroid = tools[:, :2].mean(axis=0)
         hull = np.ascontiguousarray(hull_vertices(tools[:, :2]))
-        return tools, hull, centroid, self._extent(centroid, tools), offset
+        return (tools, hull, np.zeros(2), self._extent(centroid, tools),
+                (positions - self.start).mean(axis=0))
 
     def _scene(self, t: float, pose: tuple[float, float, float], tools: Disks,
                offset: NDArray[np.float64]) -> Scene:
@@ -157,14 +156,17 @@ class _Monitor:
         test has fired."""
         pose = self.world.object_pose()
         x, y, angle = pose
-        tools, hull, centroid, extent, offset = self._tools_now()
+        tools, hull, shift, extent, offset = self._tools_now()
+        tx, ty = float(shift[0]), float(shift[1])
         depth, relative, gap = scene_checks(self.obj, x, y, angle, tools, hull,
-                                            self.hull_radius)
+                                            self.hull_radius, tx, ty)
         c, s = math.cos(angle), math.sin(angle)
         cx = c * self.cog[0] - s * self.cog[1] + x
         cy = s * self.cog[0] + c * self.cog[1] + y
-        scene = self._scene(t, pose, tools, offset) if self.snapshots else None
-        if scene is not None:
+        if self.snapshots:
+            world_tools = tools.copy()
+            world_tools[:, :2] += shift
+            scene = self._scene(t, pose, world_tools, offset)
             self.path.append(np.array([t, cx - offset[0], cy - offset[1]]))
             if t == 0.0:
                 self.scenes["start"] = scene
@@ -177,15 +179,16 @@ class _Monitor:
             if test in self.fired:
                 continue
             if test == "hull":
-                escaped = _hull_distance(cx, cy, hull) > 0
+                escaped = _hull_distance(cx - tx, cy - ty, hull) > 0
             elif test == "literal":
                 escaped = gap > 0
             else:
+                centroid = self.centroid0 + shift if self.rigid else tools[:, :2].mean(axis=0)
                 escaped = math.hypot(cx - centroid[0], cy - centroid[1]) > extent + self.reach
             if escaped:
                 self.fired[test] = t
                 self.depth_at[test], self.relative_at[test] = self.depth, self.relative
-                if scene is not None:
+                if self.snapshots:
                     self.scenes[test] = scene
         return len(self.fired) == len(self.tests)
 

@@ -9,6 +9,7 @@ import yaml
 
 from cagelearn.report.findings import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE
 from cagelearn.report.reproduction import (
+    SUPERSEDED,
     acquisition_rows,
     build,
     escape_rows,
@@ -43,7 +44,8 @@ def test_page_gathers_sweep_escape_and_acquisition_verdicts(tmp_path):
     (sweep / "multirun.yaml").write_text("{}")
     results = tmp_path / "results"
     (results / "reproduction").mkdir(parents=True)
-    escape = {"trials": 30, "escape_tests": ["hull", "separated"], "objects": {"clench": {
+    escape = {"trials": 30, "engine": "box2d", "escape_tests": ["hull", "separated"],
+              "objects": {"clench": {
         "configs": 300, "by_test": {
             "hull": {"pearson_q_cl": 0.2, "pearson_q_cl_ci95": [0.09, 0.31]},
             "separated": {"pearson_q_cl": -0.5, "pearson_q_cl_ci95": [-0.6, -0.4]}}}}}
@@ -102,9 +104,13 @@ def test_vae_sweep_rows_judge_the_vae_chosen_on_val():
 
 def test_verdict_of_one_kind_is_that_kind():
     assert verdict_of([("a", HOLDS), ("b", HOLDS)]) == f"**{HOLDS}**"
-    rows = escape_rows({"trials": 10, "objects": {"disk": {
-        "configs": 5, "pearson_q_cl": -0.6, "pearson_q_cl_ci95": [-0.8, -0.3]}}}, "cmd")
+    escape = {"trials": 10, "engine": "box2d", "objects": {"disk": {
+        "configs": 5, "pearson_q_cl": -0.6, "pearson_q_cl_ci95": [-0.8, -0.3]}}}
+    rows = escape_rows(escape, "cmd")
     assert rows[0].verdict == f"**{HOLDS}**" and "hull: r = -0.60" in rows[0].ours
+    # made on the old physics (no engine recorded): superseded, whatever its r
+    old = escape_rows({k: v for k, v in escape.items() if k != "engine"}, "cmd")
+    assert old[0].verdict == SUPERSEDED and old[0].ours == rows[0].ours
 
 
 def test_a_mixed_verdict_keeps_contexts_with_commas_apart():

@@ -170,8 +170,14 @@ def sweep_rows(findings: Sequence[Finding], command: str, compute: str) -> list[
             for claim, group in by_claim.items()]
 
 
+SUPERSEDED = ("superseded: made on the old pymunk simulation, in which objects sank into tools "
+              "and left complete cages ([physics.md](../physics.md)); to be rerun on Box2D")
+"""The verdict of escape results made before the sound physics (no ``engine`` recorded)."""
+
+
 def escape_rows(results: dict[str, Any], command: str) -> list[Row]:
-    """One row per object of ``task=escape_full``'s results: r with its interval per test."""
+    """One row per object of ``task=escape_full``'s results: r with its interval per test
+    (:data:`SUPERSEDED` for results made before the engine was recorded)."""
     rows = []
     tests = results.get("escape_tests", ["hull"])
     if results["trials"] != PAPER_TRIALS:  # the command that made these results
@@ -188,7 +194,8 @@ def escape_rows(results: dict[str, Any], command: str) -> list[Row]:
                         f"r = {PAPER_ESCAPE_R.get(name, float('nan')):+.3f}",
                         "<br>".join(cells) + f" (n = {row['configs']} configurations, "
                         f"{results['trials']} trials each)",
-                        verdict_of(verdicts), command, eval_compute(results)))
+                        verdict_of(verdicts) if "engine" in results else SUPERSEDED,
+                        command, eval_compute(results)))
     return rows
 
 

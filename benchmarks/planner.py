@@ -14,21 +14,27 @@ Object sets (``--sets``):
 Modes (``--modes``), each with the known objects of the set's dataset as transfer seeds (the
 shipped data's for ``real`` and the thin parts):
 
-* ``labeller``: the planner with its coarse-labeller screen (the default);
+* ``labeller``: the planner with its defaults (coarse-labeller screen, ranked by robustness);
 * ``networks``: the planner with the networks as the screen (``--mask``, ``--clearance``);
-* ``robust``: the labeller planner ranking by robustness (``rank_by="robust"``);
+* ``quality``: the labeller planner ranking by quality at the nominal pose
+  (``rank_by="quality"``, the order before robust ranking became the default);
 * ``no_refine``: the labeller planner without refinement rounds;
 * ``no_transfer``: the labeller planner without transferred cages;
 * ``retrieval``: the paper's Hamming retrieval, its top-1 transferred cage judged by the labeller.
 
 The ``labeller`` mode runs at each ``--samples`` budget (PC-band samples per object; the other
 budget fields at their defaults), ``networks`` at each ``--network-samples``, the ablations at
-``--ablation-samples`` (as ``robust``), so
+``--ablation-samples`` (as ``quality``), so
 that modes can be compared at matched wall time: the figure plots the found rate and the mean
 top-1 Q_cl against the median wall time per object (``--replot DIR`` redraws it from a run's
 ``planner.json``).
 
-Per object: whether the top 1 is in C_cage, its Q_cl, its robustness, the wall time to the top 1
+``--budget FIELD=VALUE ...`` overrides :class:`~cagelearn.planning.PlanBudget` fields in every
+planner mode (for ablations; give such a run its own ``--out``).
+
+Per object: whether the top 1 is in C_cage, its Q_cl, its robustness (the fraction of the
+perturbed poses in C_cage; a pose in collision is a failure; an object without a cage counts 0
+in ``mean_robust_fraction_all``), the wall time to the top 1
 with its robustness figure, the whole plan's time, the time to the first verified cage and the
 candidates screened per second. Medians per set, mode and budget go to a Markdown table and JSON
 (``--out``); the real shapes' top proposals to a figure. Finished (set, mode, budget) runs are
@@ -67,7 +73,7 @@ from cagelearn.plotting.scene import draw_scene
 REAL_SHAPES = Path("data/real_shapes")
 THIN_PARTS = {"thin": Path("data/thin_parts"), "thin_tune": Path("data/thin_parts_tune")}
 CPU_PRESET = Path("outputs/datasets/pc_band-cpu")
-MODES = ("labeller", "networks", "robust", "no_refine", "no_transfer", "retrieval")
+MODES = ("labeller", "networks", "quality", "no_refine", "no_transfer", "retrieval")
 
 
 @dataclass(frozen=True)
@@ -103,7 +109,7 @@ def targets(name: str, n_max: int | None) -> tuple[list[Target], DatasetStore]:
 
 def run_planner(target: Target, store: DatasetStore, source: TransferSource | None,
                 budget: PlanBudget, pipeline: CagePipeline | None, seed: int,
-                rank_by: str = "quality") -> dict[str, Any]:
+                rank_by: str = "robust") -> dict[str, Any]:
     """One plan, as a row of measurements."""
     start = time.perf_counter()
     result = plan_cages(target.disks, tool_kinds=store.tool_kinds, known=source, a_e=target.a_e,
@@ -119,6 +125,7 @@ def run_planner(target: Target, store: DatasetStore, source: TransferSource | No
         "eps_col": best.certificate.eps_col if best else None,
         "complete": bool(best and best.certificate.complete_cage),
         "robust_fraction": best.robustness.fraction_in_cage if best else None,
+        "robust_collisions": best.robustness.n_collision if best else None,
         "seconds_top1": stats.seconds_to_top1 if best else wall,
         "seconds_total": wall,
         "seconds_first_cage": stats.seconds_to_first_cage,
@@ -167,6 +174,8 @@ def summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "robust_top1_percent": 100.0 * float(np.mean([f >= 0.8 for f in robust])) if robust
         else None,
         "mean_robust_fraction": float(np.mean(robust)) if robust else None,
+        "mean_robust_fraction_all": float(np.mean([r["robust_fraction"] or 0.0 for r in rows]))
+        if robust else None,
         "median_seconds_top1": median("seconds_top1"),
         "median_seconds_total": median("seconds_total"),
         "median_seconds_first_cage": median("seconds_first_cage"),
@@ -177,8 +186,9 @@ def summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 def markdown(results: dict[str, dict[str, dict[str, Any]]]) -> str:
     """One row per set, mode and budget."""
     header = ("| set | mode | objects | top 1 in C_cage (%) | median / mean top-1 Q_cl | "
-              "top 1 ≥ 80 % robust (%) | mean top-1 robust fraction | median s to top 1 | "
-              "median s total | median s to first cage | median candidates/s | top 1 from |")
+              "top 1 ≥ 80 % robust (%) | mean top-1 robust fraction (no cage: 0) | "
+              "median s to top 1 | median s total | median s to first cage | "
+              "median candidates/s | top 1 from |")
     lines = [header, "|" + "---|" * 12]
 
     def cell(value: Any, fmt: str) -> str:
@@ -191,7 +201,7 @@ def markdown(results: dict[str, dict[str, dict[str, Any]]]) -> str:
                 f"| {set_name} | {mode} | {s['n_objects']} | {s['found_percent']:.1f} | "
                 f"{cell(s['median_q_cl'], '.3f')} / {cell(s['mean_q_cl'], '.3f')} | "
                 f"{cell(s['robust_top1_percent'], '.1f')} | "
-                f"{cell(s['mean_robust_fraction'], '.2f')} | "
+                f"{cell(s.get('mean_robust_fraction_all'), '.3f')} | "
                 f"{cell(s['median_seconds_top1'], '.2f')} | "
                 f"{cell(s['median_seconds_total'], '.2f')} | "
                 f"{cell(s['median_seconds_first_cage'], '.2f')} | "
@@ -259,6 +269,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--ablation-samples", type=int, default=PlanBudget().n_samples,
                         help="the one budget of the no_refine and no_transfer modes")
     parser.add_argument("--refine-rounds", type=int, default=PlanBudget().refine_rounds)
+    parser.add_argument("--budget", nargs="*", default=[], metavar="FIELD=VALUE",
+                        help="PlanBudget fields for every planner mode (integers or numbers)")
     parser.add_argument("--mask", default="pretrained")
     parser.add_argument("--clearance", default="pretrained")
     parser.add_argument("--n-max", type=int, default=None, help="objects per set at most")
@@ -272,6 +284,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         saved = json.loads((args.replot / "planner.json").read_text())["summary"]
         print(tradeoff_figure(saved, args.replot / "planner_tradeoff.png"))
         return
+    overrides = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.budget)}
     import torch
 
     torch.set_num_threads(args.threads)
@@ -295,7 +308,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         results[set_name], rows_out[set_name] = {}, {}
         for mode in args.modes:
             budgets = ([None] if mode == "retrieval" else [args.ablation_samples]
-                       if mode.startswith("no_") or mode == "robust" else args.network_samples
+                       if mode.startswith("no_") or mode == "quality" else args.network_samples
                        if mode == "networks" else args.samples)
             for n_samples in budgets:
                 key = mode if n_samples is None else f"{mode}@{n_samples}"
@@ -309,12 +322,13 @@ def main(argv: Sequence[str] | None = None) -> None:
                     if mode == "retrieval":
                         rows.append(run_retrieval(target, store, source))
                     else:
-                        budget = PlanBudget(n_samples=n_samples, refine_rounds=(
-                            0 if mode == "no_refine" else args.refine_rounds))
+                        budget = PlanBudget(**{**overrides, "n_samples": n_samples,
+                                               "refine_rounds": 0 if mode == "no_refine"
+                                               else args.refine_rounds})
                         rows.append(run_planner(
                             target, store, None if mode == "no_transfer" else source, budget,
                             pipeline if mode == "networks" else None, args.seed,
-                            rank_by="robust" if mode == "robust" else "quality"))
+                            rank_by="quality" if mode == "quality" else "robust"))
                     r = rows[-1]
                     q = "—" if r["q_cl"] is None else f"{r['q_cl']:.3f}"
                     print(f"{set_name:8s} {key:18s} {r['id']:28s} found={r['found']!s:5s} "

@@ -66,7 +66,8 @@ def test_every_certificate_rechecks_and_the_order_is_verified_quality(shipped):
     rec = objects[0]
     options = store.manifest.params["labeller_options"]
     result = plan_cages(rec.disks, tool_kinds=store.tool_kinds, known=source, a_e=rec.a_e,
-                        labeller_options=options, budget=SMALL, seed=3, n_proposals=5)
+                        labeller_options=options, budget=SMALL, seed=3, n_proposals=5,
+                        rank_by="quality")
     assert result.proposals, result.reason
     for p in result.proposals:
         again = label(rec.disks, p.tool_disks, **options)
@@ -79,10 +80,11 @@ def test_every_certificate_rechecks_and_the_order_is_verified_quality(shipped):
                for p in result.proposals)
     stats = result.stats
     assert stats.n_sampled == 400 and stats.n_screened == stats.n_candidates
-    assert stats.n_verified <= SMALL.n_verify + SMALL.refine_verify
+    assert stats.n_verified <= SMALL.n_verify + SMALL.n_verify_formed + SMALL.refine_verify
     assert stats.n_label_calls == (stats.n_screened + stats.n_verified
                                    + stats.n_robustness_labels)
-    assert {p.provenance.kind for p in result.proposals} <= {"sampled", "transferred", "refined"}
+    assert {p.provenance.kind for p in result.proposals} <= {"sampled", "transferred", "refined",
+                                                             "formed"}
 
 
 def test_same_seed_same_proposals_whatever_the_threads(shipped):
@@ -127,6 +129,7 @@ def test_robustness_counts_collisions_apart():
         poses = object_poses(8, 1.0, np.radians(5.0), np.random.default_rng(0))
         figure = robustness(labeller, tools, poses, 1.0, np.radians(5.0))
     assert figure.n_collision == 8 and figure.n_in_cage == 0 and figure.worst_q_cl is None
+    assert figure.fraction_in_cage == 0.0  # a pose in collision is a failure
 
 
 def test_no_cage_is_an_answer_not_an_error():
@@ -151,8 +154,9 @@ def test_time_limit_and_label_cap_stop_and_say_so(shipped):
     stats = capped.stats
     assert stats.stopped_by == "label_cap"
     assert stats.n_label_calls - stats.n_robustness_labels <= 150
-    assert stats.n_screened == 150 - 24  # the cap keeps n_verify labels for verification
-    assert 0 < stats.n_verified <= 24  # what screened in among 126 candidates got verified
+    # the first screen keeps n_verify + n_verify_formed labels of the cap for verification
+    assert 150 - 32 <= stats.n_screened <= 150 - stats.n_verified
+    assert 0 < stats.n_verified <= 32
 
 
 @pytest.mark.parametrize(("field", "value"), [("n_samples", -1), ("n_verify", 0),
@@ -273,3 +277,73 @@ def test_network_screen_chooses_what_is_verified_and_predictions_are_attached(
     for p in result.proposals:  # still verified by the labeller, with the networks' guess
         assert p.certificate.in_cage and 0.0 <= p.network.p_cage <= 1.0
         assert label(rec.disks, p.tool_disks).q_cl == p.certificate.q_cl
+
+
+def thin_bar(length: float = 22.0, width: float = 2.0, knob: float = 1.6) -> np.ndarray:
+    """A rod of overlapping disks along x (aspect ratio ~7) with a round knob at each end."""
+    xs = np.linspace(-length / 2, length / 2, 45)
+    rod = np.column_stack([xs, np.zeros_like(xs), np.full_like(xs, width / 2)])
+    return np.vstack([rod, [[-length / 2, 0.0, knob], [length / 2, 0.0, knob]]])
+
+
+def test_formations_put_tools_at_the_ends_and_concavities():
+    from cagelearn.planning.formations import features, formations
+
+    bar = thin_bar()
+    feats = features(bar)
+    ends = np.abs(feats.points[:, 0]) >= 0.8 * np.abs(feats.points[:, 0]).max()
+    assert feats.n_end == ends.sum() and ends[feats.points[:, 0] > 0].any()
+    assert ends[feats.points[:, 0] < 0].any()
+    assert feats.weights[ends].min() > feats.weights[~ends].max()  # ends drawn first
+    assert features(c_shape()).n_concave > 0  # the inside of the C
+    kinds = default_tool_kinds()
+    configs = formations(bar, kinds, 200, np.random.default_rng(0), max_gap=1.5)
+    valid = configs.subset(np.flatnonzero(valid_configurations(bar, kinds, configs)))
+    assert len(valid) > 20
+    for k in range(len(valid)):  # every tool hugs the bar
+        tools = valid.tool_disks(k, kinds)
+        gaps = (np.hypot(tools[:, None, 0] - bar[None, :, 0], tools[:, None, 1] - bar[None, :, 1])
+                - tools[:, None, 2] - bar[None, :, 2]).min(axis=1)
+        per_tool = [gaps[s].min() for s in np.split(np.arange(len(tools)), np.cumsum(
+            [kinds[i].n_disks for i in valid.kind_ids[k] if i >= 0])[:-1])]
+        assert min(per_tool) > 0.0 and max(per_tool) < 3.0  # the band reaches 14 units
+
+
+def test_a_long_thin_bar_gets_a_verified_cage_that_label_rechecks():
+    bar = thin_bar()
+    result = plan_cages(bar, seed=0, n_proposals=3)
+    best = result.best
+    assert best is not None, result.reason
+    again = label(bar, best.tool_disks, cells_per_radius=best.certificate.cells_per_radius,
+                  n_theta=best.certificate.n_theta)
+    assert again.in_cage and best.certificate.in_cage and not again.collision
+    assert again.q_cl == best.certificate.q_cl and again.eps_col == best.certificate.eps_col
+
+
+def test_rescue_rounds_refine_near_misses_when_no_cage_is_verified():
+    """A sampling budget too small to verify a cage of the bar: without rescue rounds the plan
+    ends with none; with them, refining the near misses finds one."""
+    common = {"n_samples": 120, "n_formations": 0, "transfer_objects": 0, "n_verify": 4,
+              "extra_sample_rounds": 0, "refine_rounds": 1}
+    bar = thin_bar()
+    without = plan_cages(bar, seed=1, budget=PlanBudget(rescue_rounds=0, **common),
+                         robustness_poses=0)
+    assert without.best is None and without.stats.rescue_rounds == 0
+    rescued = plan_cages(bar, seed=1, budget=PlanBudget(**common), robustness_poses=0)
+    assert rescued.stats.rescue_rounds >= 1 and rescued.best is not None, rescued.reason
+    assert rescued.best.provenance.kind == "refined" and rescued.best.certificate.in_cage
+    assert label(bar, rescued.best.tool_disks).q_cl == rescued.best.certificate.q_cl
+
+
+def test_the_default_top1_is_at_least_as_robust_as_quality_order(shipped):
+    store, objects, source = shipped
+    rec = objects[2]
+    common = {"tool_kinds": store.tool_kinds, "known": source, "a_e": rec.a_e,
+              "budget": SMALL, "seed": 0}
+    default = plan_cages(rec.disks, **common)
+    quality = plan_cages(rec.disks, rank_by="quality", **common)
+    assert default.ranked_by == "robust" and quality.ranked_by == "quality"
+    assert default.best.robustness.fraction_in_cage >= quality.best.robustness.fraction_in_cage
+    assert default.best.certificate.in_cage
+    q = [p.certificate.q_cl for p in quality.proposals]
+    assert q == sorted(q)  # quality keeps today's order

@@ -17,29 +17,37 @@ n_rotations: 360
 known_split: train
 query_split: test
 figure_families: [washer, key, hook]
-query: ${query}              # photo/mask (PNG/JPG), polygon or disks (.npy, .json): proposals.json, .png
+query: ${query}              # photo/mask (PNG/JPG), mesh (.stl, .obj, .ply), polygon or disks (.npy, .json): proposals.json, .png
 photo_metric: vae
 n_proposals: 10
 photo_cages: 20               # a photo's candidates: best cages per closest object
 # The cage planner (docs/planning.md): query=PATH uses it by default; Table 2 gains its row.
 proposer: planner            # planner (search, then verify) | retrieval (the paper's transfer)
-keep_units: false            # polygon / disk queries: true = already in workspace units
+keep_units: false            # mesh / polygon / disk queries: true = already in workspace units
 planner: true                # Table 2's planner row (its top 25 from 25 proposals)
 budget:                      # cagelearn.planning.PlanBudget: counts, so a seed fixes the result
   n_samples: 2000            # PC-band configurations sampled around the query
+  n_formations: 500          # formations with every tool at the query's ends / concavities
   transfer_objects: 5        # closest known objects (rerank_metric) whose cages seed the search
   transfer_cages: 10         # best cages taken from each
   n_verify: 24               # best-screened candidates verified at full resolution
+  n_verify_formed: 8         # ... and best-screened formations, apart
   refine_rounds: 3           # most refinement rounds (each: perturb, screen, verify)
   refine_parents: 4
   refine_children: 16
   refine_verify: 8
   extra_sample_rounds: 2     # while no cage is verified: sample n_samples more, screen, verify
+  rescue_rounds: 3           # while still none: refine the near misses (largest margin first)
   refine_shift: 1.0          # first round's step of a moved tool (units), halved each round
   refine_turn_deg: 10.0
+  robust_candidates: 16      # rank_by=robust: best distinct cages measured under pose noise
+  robust_screen: 96          # ... if none holds everywhere: more candidates coarse-labelled
+  robust_verify: 16          #     under the poses, the best verified and measured
+  robust_rounds: 2           # ... and refinement rounds for robustness
   max_label_calls: null      # hard cap on every labeller call; null: none
 screen: coarse               # coarse (labeller on a coarse grid) | networks (needs models.*)
-rank_by: quality             # quality (C_cage, lowest Q_cl, margin) | robust (pose noise first)
+rank_by: robust              # robust (worst case over the perturbed poses first; a pose in
+                             # collision fails) | quality (C_cage, lowest Q_cl, margin)
 robustness_poses: 8          # perturbed object poses per proposal (±1 unit per axis, ±5°)
 tool_kinds: null             # names among the dataset's kinds; null: all of them
 n_tools: [3, 4]

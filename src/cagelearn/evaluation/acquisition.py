@@ -156,7 +156,7 @@ class AcquisitionTask:
         planner: Table 2 gains the planner's row (its top 25 from 25 proposals).
         budget: the planner's :class:`~cagelearn.planning.PlanBudget` fields.
         screen: the planner's screen, ``coarse`` (labeller) or ``networks``.
-        rank_by: the planner's order, ``quality`` or ``robust``.
+        rank_by: the planner's order, ``robust`` (default) or ``quality``.
         robustness_poses: perturbed object poses per planner proposal.
         tool_kinds: names of the tool kinds the planner may use (default: the dataset's).
         n_tools: the numbers of tools a planned cage may have.
@@ -192,7 +192,7 @@ class AcquisitionTask:
         planner: bool = True,
         budget: dict[str, Any] | None = None,
         screen: str = "coarse",
-        rank_by: str = "quality",
+        rank_by: str = "robust",
         robustness_poses: int = 8,
         tool_kinds: Sequence[str] | None = None,
         n_tools: Sequence[int] = (3, 4),

@@ -1,8 +1,9 @@
 """Search, then verify: partial cages for any object (docs/planning.md).
 
-1. **Candidates**: PC-band configurations sampled around the query itself, and (given known
-   objects) the best cages of the closest known objects transferred onto it, as they are and
-   rescaled to its size. Every candidate obeys the sampler's rules.
+1. **Candidates**: PC-band configurations sampled around the query itself, formations with
+   every tool just outside one of its ends or concavities (:mod:`.formations`), and (given
+   known objects) the best cages of the closest known objects transferred onto it, as they are
+   and rescaled to its size. Every candidate obeys the sampler's rules.
 2. **Screen**: the grid labeller at a coarse grid (``screen="coarse"``) or the networks
    (``screen="networks"``, needs a pipeline) score every candidate.
 3. **Verify**: the best-screened candidates are labelled at the full resolution; only these
@@ -11,12 +12,17 @@
 4. **Refine**: the best verified cages are perturbed (one tool moved per child: random steps,
    and steps straight away from and towards the object; steps shrinking each round), screened
    and verified; the search stops when a round does not improve the best (by Q_cl, then by
-   margin) or when the budget is spent.
-5. **Robustness**: each proposal is re-labelled under seeded perturbations of the object pose.
+   margin) or when the budget is spent. While no cage is verified, the near misses (verified,
+   collision-free, the largest margin ``eps_col - Q_cl`` first) are refined the same way, with
+   steps halved each round, until one becomes a cage (at most ``rescue_rounds``).
+5. **Robustness**: the best verified cages are re-labelled under seeded perturbations of the
+   object pose.
 
-Proposals are the verified cages only, best first: in C_cage, lowest Q_cl, largest margin
-``eps_col - Q_cl`` (or, with ``rank_by="robust"``, the most robust first); a cage whose every
-tool lies within ``max_shift`` of a better proposal's (a near-copy from refinement) is left out.
+Proposals are the verified cages only, best first: by default (``rank_by="robust"``) the
+largest fraction of perturbed poses in C_cage (a pose in collision counts as a failure), then
+the lowest worst Q_cl over them, then quality; with ``rank_by="quality"``: in C_cage, lowest
+Q_cl, largest margin ``eps_col - Q_cl``. A cage whose every tool lies within ``max_shift`` of a
+better one's (a near-copy from refinement) is left out.
 The budget is counted in candidates and labeller calls, so the same seed gives the same
 proposals on any machine; ``time_limit_s`` may stop the search earlier (it is checked between
 batches of labels), and the result then says so.
@@ -26,7 +32,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -43,6 +49,7 @@ from cagelearn.planning.candidates import (
     radial_moves,
     valid_configurations,
 )
+from cagelearn.planning.formations import formations, object_centre
 from cagelearn.planning.labelling import SCREEN_CELLS_PER_RADIUS, ThreadedLabeller, passes_screen
 from cagelearn.planning.result import (
     Certificate,
@@ -54,7 +61,7 @@ from cagelearn.planning.result import (
     Robustness,
     UnverifiedCandidate,
     quality_key,
-    robust_key,
+    robust_key_of,
 )
 from cagelearn.planning.robustness import (
     DEFAULT_POSES,
@@ -62,6 +69,7 @@ from cagelearn.planning.robustness import (
     DEFAULT_TURN_DEG,
     object_poses,
     robustness_of_many,
+    tools_seen_from,
 )
 from cagelearn.sampling import MAX_TOOLS, Configurations, band_limits, sample_configurations
 from cagelearn.tools import ToolKind, default_tool_kinds
@@ -81,39 +89,69 @@ class PlanBudget:
 
     Attributes:
         n_samples: PC-band configurations sampled around the query.
+        n_formations: formations drawn with every tool at a feature point of the query (its
+            ends and concavities, :mod:`cagelearn.planning.formations`); the invalid dropped.
         transfer_objects: closest known objects whose cages are transferred (needs ``known``).
         transfer_cages: best cages taken from each of them.
-        n_verify: best-screened candidates verified at full resolution.
+        n_verify: best-screened candidates (not formations) verified at full resolution.
+        n_verify_formed: best-screened formations verified at full resolution (apart, so that
+            tight formations, which screen well, do not crowd the samples out).
         refine_rounds: most refinement rounds.
         refine_parents: best verified cages perturbed each round.
         refine_children: perturbations per parent and round.
         refine_verify: best-screened children verified each round.
         extra_sample_rounds: while no cage is verified, sample ``n_samples`` more around the
             query (a fresh seeded stream), screen and verify them, at most this many times.
+        rescue_rounds: while no cage is verified after sampling, refinement rounds around the
+            near misses (verified, collision-free, the largest margin ``eps_col - q_cl``
+            first: the closest to C_cage), steps halved each round, at most this many; they
+            do not count towards ``refine_rounds``.
         refine_shift: first round's step per axis of a moved tool (units), halved every round.
         refine_turn_deg: first round's turn of a moved tool (degrees), halved every round.
+        robust_candidates: with ``rank_by="robust"``, how many of the best distinct verified
+            cages (by quality; at least ``n_proposals``) are re-labelled under the perturbed
+            poses and ranked by their worst case.
+        robust_screen: with ``rank_by="robust"`` and no measured cage holding under every
+            pose, how many more of the best-screened candidates are coarse-labelled under the
+            perturbed poses (those that pass the screen under the most poses are verified
+            first).
+        robust_verify: how many of those are verified (and, if cages, measured).
+        robust_rounds: with ``rank_by="robust"``, while no measured cage holds under every
+            pose, refinement rounds around the
+            ``refine_parents`` most robust cages that fail under some pose: their children
+            are screened, the ``refine_verify`` best verified, the cages among them measured
+            under the poses; it stops when a round does not improve the most robust.
         max_label_calls: a hard cap on all labeller calls (screen, verify, robustness); None:
             no cap beyond the counts above.
     """
 
     n_samples: int = 2000
+    n_formations: int = 500
     transfer_objects: int = 5
     transfer_cages: int = 10
     n_verify: int = 24
+    n_verify_formed: int = 8
     refine_rounds: int = 3
     refine_parents: int = 4
     refine_children: int = 16
     refine_verify: int = 8
     extra_sample_rounds: int = 2
+    rescue_rounds: int = 3
     refine_shift: float = 1.0
     refine_turn_deg: float = 10.0
+    robust_candidates: int = 16
+    robust_screen: int = 96
+    robust_verify: int = 16
+    robust_rounds: int = 2
     max_label_calls: int | None = None
 
     def __post_init__(self) -> None:
-        for name in ("n_samples", "transfer_objects", "transfer_cages", "refine_rounds",
-                     "extra_sample_rounds"):
+        for name in ("n_samples", "n_formations", "transfer_objects", "transfer_cages",
+                     "refine_rounds", "extra_sample_rounds", "rescue_rounds",
+                     "robust_screen", "robust_rounds", "n_verify_formed"):
             _check_count(name, getattr(self, name), minimum=0)
-        for name in ("n_verify", "refine_parents", "refine_children", "refine_verify"):
+        for name in ("n_verify", "refine_parents", "refine_children", "refine_verify",
+                     "robust_candidates", "robust_verify"):
             _check_count(name, getattr(self, name), minimum=1)
         for name in ("refine_shift", "refine_turn_deg"):
             value = getattr(self, name)
@@ -159,6 +197,7 @@ class _Search:
         self.screen_info: dict[int, dict[str, float | str]] = {}
         self.network: dict[int, NetworkScore] = {}
         self.certificates: dict[int, Certificate] = {}
+        self.figures: dict[int, Robustness] = {}  # index -> robustness under the poses
 
     def close(self) -> None:
         self.full.close()
@@ -243,6 +282,15 @@ class _Search:
         self.stats.n_sampled += len(added)
         return added
 
+    def form(self, stream: Sequence[int], n_tools: Sequence[int]) -> NDArray[np.int64]:
+        """Pool ``budget.n_formations`` feature formations (the valid ones) drawn from the
+        seeded ``stream``; returns their indices."""
+        configs = formations(self.obj, self.kinds, self.budget.n_formations,
+                             np.random.default_rng(stream), n_tools)
+        added = self.add(configs, [Provenance("formed")] * len(configs))
+        self.stats.n_formed += len(added)
+        return added
+
     def predict(self, indices: Sequence[int]) -> None:
         """The pipeline's predictions for those of ``indices`` it has not scored yet."""
         missing = [i for i in indices if i not in self.network]
@@ -295,36 +343,139 @@ class _Search:
                 kept.append(int(i))
         return kept
 
+    def near_misses(self) -> list[int]:
+        """The verified candidates outside C_cage and free of collision, the largest margin
+        ``eps_col - q_cl`` (the closest to C_cage) first."""
+        found = [i for i, c in self.certificates.items() if not c.in_cage and not c.collision]
+        return sorted(found, key=lambda i: (-self.certificates[i].margin, i))
+
+    def progress(self) -> tuple[int, float, float]:
+        """How far the search is, lower is better: the best cage's Q_cl and margin, else the
+        best near miss's margin (``(2, 0, 0)`` with neither)."""
+        cages, misses = self.caged(), self.near_misses()
+        if cages:
+            cert = self.certificates[cages[0]]
+            return (0, cert.q_cl, -cert.margin)
+        if misses:
+            return (1, -self.certificates[misses[0]].margin, 0.0)
+        return (2, 0.0, 0.0)
+
+    def children(self, parents: Sequence[int], step_round: int, rng: np.random.Generator
+                 ) -> NDArray[np.int64]:
+        """Pool the children of ``parents`` (one tool moved each: ``refine_children`` random
+        steps, and one step straight away from and one towards the object per tool; steps
+        halved each ``step_round`` after the first); returns their indices."""
+        b, stats = self.budget, self.stats
+        shrink = 0.5 ** (step_round - 1)
+        round_no = stats.rescue_rounds + stats.refine_rounds + stats.robust_rounds + 1
+        made = []
+        for parent in parents:
+            one = self.pool.configs.subset([parent])
+            configs = Configurations.concat([
+                perturbed(one, b.refine_children, b.refine_shift * shrink,
+                          np.radians(b.refine_turn_deg) * shrink, rng),
+                radial_moves(one, self.obj, self.kinds, 0.5 * b.refine_shift * shrink)])
+            source = self.pool.provenance[parent]
+            prov = Provenance("refined", source_object=source.source_object, parent=parent,
+                              round=round_no)
+            made.append(self.add(configs, [prov] * len(configs)))
+        new = np.concatenate(made)
+        stats.n_refined += len(new)
+        return new
+
+    def measure(self, indices: Sequence[int], poses: NDArray[np.float64], max_shift: float,
+                max_turn: float) -> None:
+        """Robustness figures under ``poses`` for those of ``indices`` not yet measured, all
+        in one batch (both threads busy)."""
+        todo = [i for i in indices if i not in self.figures]
+        if not todo or len(poses) == 0:
+            return
+        sets = [self.pool.tool_disks(i, self.kinds) for i in todo]
+        found = robustness_of_many(self.full, sets, poses, max_shift, max_turn,
+                                   object_centre(self.obj))
+        self.figures.update(zip(todo, found, strict=True))
+        self.stats.n_label_calls += len(poses) * len(todo)
+        self.stats.n_robustness_labels += len(poses) * len(todo)
+
+    def robust_order(self, indices: Sequence[int]) -> list[int]:
+        """``indices`` by :func:`~cagelearn.planning.result.robust_key_of`, best first."""
+        return sorted(indices, key=lambda i: (robust_key_of(self.figures.get(i),
+                                                            self.certificates[i]), i))
+
+    def holds_everywhere(self) -> bool:
+        """Some measured cage stays in C_cage under every perturbed pose."""
+        return any(f.fraction_in_cage == 1.0 for f in self.figures.values())
+
+    def robust_screen(self, indices: Sequence[int], n_verify: int, poses: NDArray[np.float64],
+                      max_shift: float, max_turn: float) -> None:
+        """Of ``indices``, those that passed the screen are coarse-labelled under ``poses``;
+        the ``n_verify`` that pass the screen under the most poses (then by screen score) are
+        verified and the cages among them measured under the poses. Without the coarse
+        screen (networks), the best-screened are verified."""
+        passed = self.screened_best(np.asarray(indices, dtype=np.int64), len(indices))
+        if self.coarse is not None and passed:
+            centre = object_centre(self.obj)
+            seen = [tools_seen_from(self.pool.tool_disks(i, self.kinds), p, centre)
+                    for i in passed for p in poses]
+            self.label_allowance(len(seen), reserve=n_verify)
+            self.check_time()
+            labels = self.coarse.labels(seen)
+            self.stats.n_label_calls += len(seen)
+            self.stats.n_robustness_labels += len(seen)
+            self.stats.n_robust_screened += len(passed)
+            n = len(poses)
+            holds = {i: sum(passes_screen(lab) for lab in labels[k * n:(k + 1) * n])
+                     for k, i in enumerate(passed)}
+            passed.sort(key=lambda i: (-holds[i], *self.screen_score[i], i))
+        chosen = passed[:n_verify]
+        self.verify(chosen)
+        self.measure([i for i in chosen if self.certificates[i].in_cage], poses, max_shift,
+                     max_turn)
+
+    def robust_refine(self, poses: NDArray[np.float64], max_shift: float, max_turn: float,
+                      rng: np.random.Generator) -> None:
+        """``budget.robust_rounds`` refinement rounds for robustness (see :class:`PlanBudget`)."""
+        b, stats = self.budget, self.stats
+        while stats.robust_rounds < b.robust_rounds and not self.holds_everywhere():
+            ranked = self.robust_order(list(self.figures))
+            if not ranked:
+                return
+            best_before = robust_key_of(self.figures[ranked[0]], self.certificates[ranked[0]])
+            parents = [i for i in ranked if self.figures[i].fraction_in_cage < 1.0]
+            if not parents:
+                return
+            new = self.children(parents[: b.refine_parents], stats.robust_rounds + 1, rng)
+            self.score(new, reserve=b.refine_verify)
+            self.robust_screen([int(i) for i in new], b.refine_verify, poses, max_shift,
+                               max_turn)
+            stats.robust_rounds += 1
+            best = self.robust_order(list(self.figures))[0]
+            if not robust_key_of(self.figures[best], self.certificates[best]) < best_before:
+                return
+
     def refine(self, rng: np.random.Generator) -> None:
         """Refinement rounds (module docstring, stage 4): a coordinate search, one tool moved
         per child (randomly, or radially away from or towards the object), around the best
-        verified cages."""
-        b = self.budget
-        for round_no in range(1, b.refine_rounds + 1):
+        verified cages or, while there is none, around the near misses (``rescue_rounds``)."""
+        b, stats = self.budget, self.stats
+        while stats.refine_rounds < b.refine_rounds:
             parents = self.caged()[: b.refine_parents]
-            if not parents:
-                return
-            best_before = quality_key(self.certificates[parents[0]])
-            shrink = 0.5 ** (round_no - 1)
-            children = []
-            for parent in parents:
-                one = self.pool.configs.subset([parent])
-                configs = Configurations.concat([
-                    perturbed(one, b.refine_children, b.refine_shift * shrink,
-                              np.radians(b.refine_turn_deg) * shrink, rng),
-                    radial_moves(one, self.obj, self.kinds, 0.5 * b.refine_shift * shrink)])
-                source = self.pool.provenance[parent]
-                prov = Provenance("refined", source_object=source.source_object,
-                                  parent=parent, round=round_no)
-                children.append(self.add(configs, [prov] * len(configs)))
-            new = np.concatenate(children)
-            self.stats.n_refined += len(new)
+            rescue = not parents
+            if rescue:
+                parents = self.near_misses()[: b.refine_parents]
+                if not parents or stats.rescue_rounds >= b.rescue_rounds:
+                    return
+            step_round = (stats.rescue_rounds if rescue else stats.refine_rounds) + 1
+            best_before = self.progress()
+            new = self.children(parents, step_round, rng)
             self.score(new, reserve=b.refine_verify)
             self.verify(self.screened_best(new, b.refine_verify))
-            self.stats.refine_rounds = round_no
-            best = self.caged()[0]
-            if not quality_key(self.certificates[best]) < best_before:
-                self.stats.converged = True
+            if rescue:  # a rescue goes on, with shorter steps, until it finds a cage
+                stats.rescue_rounds += 1
+                continue
+            stats.refine_rounds += 1
+            if not self.progress() < best_before:
+                stats.converged = True
                 return
 
 
@@ -341,7 +492,7 @@ def plan_cages(
     a_e: float = 0.0,
     labeller_options: Mapping[str, Any] | None = None,
     screen: str = "coarse",
-    rank_by: str = "quality",
+    rank_by: str = "robust",
     robustness_poses: int = DEFAULT_POSES,
     robust_top: int | None = None,
     max_shift: float = DEFAULT_SHIFT,
@@ -366,9 +517,13 @@ def plan_cages(
         labeller_options: the verifying grid (``cells_per_radius``, ``n_theta``), e.g. a
             dataset's ``labeller_options``.
         screen: ``"coarse"`` or ``"networks"``.
-        rank_by: ``"quality"`` or ``"robust"`` (fraction in C_cage under perturbation first).
-        robustness_poses: perturbed object poses per proposal (0: no robustness figure).
-        robust_top: how many of the best proposals get the figure (None: all).
+        rank_by: ``"robust"`` (the default: the worst case over the perturbed poses first,
+            :func:`~cagelearn.planning.result.robust_key`) or ``"quality"`` (in C_cage, lowest
+            Q_cl, largest margin at the nominal pose).
+        robustness_poses: perturbed object poses per proposal (0: no robustness figure, and
+            the robust order falls back to quality).
+        robust_top: by quality, how many of the best proposals get the figure (None: all); by
+            robustness every ranked candidate gets it (``budget.robust_candidates``).
         max_shift, max_turn_deg: the perturbation's bounds (units per axis, degrees, about the
             object's centre); ``max_shift`` also separates proposals (module docstring).
         n_threads: labeller threads (default: the usable cores; results do not depend on it).
@@ -402,10 +557,6 @@ def plan_cages(
         search.close()
     stats = search.stats
     stats.seconds["total"] = search.elapsed()
-    if rank_by == "robust" and proposals:
-        stats.seconds_to_top1 = stats.seconds["total"]
-    stats.n_robustness_labels = sum(p.robustness.n_poses for p in proposals
-                                    if p.robustness is not None)
     reason, unverified = (None, []) if proposals else (_no_cage_reason(search),
                                                        _unverified(search))
     res = search.full.grid.resolution
@@ -426,6 +577,8 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
         mark = search.elapsed()
         if b.n_samples:
             search.sample([seed, 0], n_tools, a_e)
+        if b.n_formations:
+            search.form([seed, 3], n_tools)
         if source is not None and b.transfer_objects and b.transfer_cages:
             configs, prov = source.candidates(search.obj, search.kinds, b.transfer_objects,
                                               b.transfer_cages, object_centre(search.obj))
@@ -436,10 +589,12 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
         seconds["candidates"] = search.elapsed() - mark
         mark = search.elapsed()
         everything = np.arange(len(search.pool), dtype=np.int64)
-        search.score(everything, reserve=b.n_verify)
+        search.score(everything, reserve=b.n_verify + b.n_verify_formed)
         seconds["screen"] = search.elapsed() - mark
         mark = search.elapsed()
-        search.verify(search.screened_best(everything, b.n_verify))
+        formed = np.array([p.kind == "formed" for p in search.pool.provenance], dtype=bool)
+        search.verify(search.screened_best(everything[~formed], b.n_verify)
+                      + search.screened_best(everything[formed], b.n_verify_formed))
         for extra in range(1, b.extra_sample_rounds + 1):
             if search.caged() or not b.n_samples:
                 break
@@ -457,13 +612,6 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
         stats.stopped_by = stop.reason
 
 
-def object_centre(obj: Disks) -> NDArray[np.float64]:
-    """``(2,)`` the mean of the disk centres weighted by their areas (the object's origin for
-    normalised objects, up to the disks' overlaps)."""
-    weights = obj[:, 2] ** 2
-    return (obj[:, :2] * weights[:, None]).sum(axis=0) / weights.sum()
-
-
 def _tools_of(search: _Search, index: int) -> dict[str, Any]:
     """Candidate ``index``'s tool kinds (names), poses ``(T, 3)`` and disks ``(M, 3)``."""
     ids = search.pool.configs.kind_ids[index]
@@ -476,35 +624,46 @@ def _tools_of(search: _Search, index: int) -> dict[str, Any]:
 def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
                robustness_poses: int, robust_top: int | None, max_shift: float,
                max_turn: float) -> list[Proposal]:
-    """The verified cages, best first, with robustness and network predictions."""
-    chosen = search.distinct(search.caged(), max_shift)[:n_proposals]
+    """The verified cages, best first, with robustness and network predictions. By quality:
+    the first ``n_proposals`` distinct cages, the first ``robust_top`` measured; by robustness:
+    the first ``budget.robust_candidates`` (at least ``n_proposals``) measured, refined for
+    robustness (``budget.robust_rounds``), ranked by their worst case, the first
+    ``n_proposals`` distinct ones kept."""
+    poses = object_poses(robustness_poses, max_shift, max_turn, np.random.default_rng([seed, 2]))
+    robust = rank_by == "robust" and robustness_poses > 0
+    ranked = search.distinct(search.caged(), max_shift)
+    if robust:
+        b = search.budget
+        search.measure(ranked[: max(n_proposals, b.robust_candidates)], poses, max_shift,
+                       max_turn)
+        try:
+            if not search.holds_everywhere():
+                unmeasured = [i for i in search.screened_best(np.arange(len(search.pool)),
+                                                              len(search.pool))
+                              if i not in search.figures]
+                search.robust_screen(unmeasured[: b.robust_screen], b.robust_verify, poses,
+                                     max_shift, max_turn)
+            search.robust_refine(poses, max_shift, max_turn, np.random.default_rng([seed, 4]))
+        except _Stop as stop:
+            search.stats.stopped_by = stop.reason
+        measured = [i for i in search.caged() if i in search.figures]
+        chosen = search.distinct(search.robust_order(measured), max_shift)[:n_proposals]
+    else:
+        chosen = ranked[:n_proposals]
+        n_robust = len(chosen) if robust_top is None else min(len(chosen), robust_top)
+        search.measure(chosen[:1], poses, max_shift, max_turn)  # the top 1's time counts
+        if chosen:
+            search.stats.seconds_to_top1 = search.elapsed()
+        search.measure(chosen[1:n_robust], poses, max_shift, max_turn)
     if search.pipeline is not None:
         search.predict(chosen)
-    poses = object_poses(robustness_poses, max_shift, max_turn, np.random.default_rng([seed, 2]))
-    centre = object_centre(search.obj)
-    n_robust = min(len(chosen), len(chosen) if robust_top is None else robust_top)
-    tools = [_tools_of(search, index) for index in chosen]
-    figures: list[Robustness | None] = [None] * len(chosen)
-    if robustness_poses and n_robust:
-        # the top 1 alone (its time is the one that counts), then the rest in one batch, which
-        # keeps both threads busy
-        for part in (slice(0, 1), slice(1, n_robust)):
-            sets = [t["tool_disks"] for t in tools[part]]
-            figures[part] = robustness_of_many(search.full, sets, poses, max_shift, max_turn,
-                                               centre)
-            search.stats.n_label_calls += robustness_poses * len(sets)
-            if part.start == 0 and rank_by == "quality":
-                search.stats.seconds_to_top1 = search.elapsed()
-    elif chosen and rank_by == "quality":
-        search.stats.seconds_to_top1 = search.elapsed()
     proposals = [
-        Proposal(rank=rank, candidate=index, **tools[rank - 1],
-                 certificate=search.certificates[index], robustness=figures[rank - 1],
+        Proposal(rank=rank, candidate=index, **_tools_of(search, index),
+                 certificate=search.certificates[index], robustness=search.figures.get(index),
                  network=search.network.get(index), provenance=search.pool.provenance[index])
         for rank, index in enumerate(chosen, start=1)]
-    if rank_by == "robust":
-        proposals.sort(key=lambda p: (robust_key(p), p.candidate))
-        proposals = [replace(p, rank=r + 1) for r, p in enumerate(proposals)]
+    if proposals and search.stats.seconds_to_top1 is None:
+        search.stats.seconds_to_top1 = search.elapsed()
     return proposals
 
 

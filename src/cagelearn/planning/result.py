@@ -15,9 +15,10 @@ from numpy.typing import NDArray
 
 from cagelearn.caging.labels import CageLabel
 
-PROVENANCE_KINDS = ("sampled", "transferred", "refined")
+PROVENANCE_KINDS = ("sampled", "transferred", "refined", "formed")
 """Where a candidate came from: PC-band sampling around the query, a known object's cage
-transferred to it, or a perturbation of an earlier candidate."""
+transferred to it, a perturbation of an earlier candidate, or a formation placed at the query's
+ends and concavities (:mod:`cagelearn.planning.formations`)."""
 
 
 @dataclass(frozen=True)
@@ -115,10 +116,16 @@ class Robustness:
 def robust_key(proposal: Proposal) -> tuple[float, float, tuple[bool, float, float]]:
     """Sort key, best first: the largest fraction in C_cage under perturbation, then the lowest
     worst Q_cl, then :func:`quality_key`."""
-    rob = proposal.robustness
+    return robust_key_of(proposal.robustness, proposal.certificate)
+
+
+def robust_key_of(rob: Robustness | None, cert: Certificate
+                  ) -> tuple[float, float, tuple[bool, float, float]]:
+    """:func:`robust_key` of a cage's figure ``rob`` (None: not measured, last) and its
+    certificate."""
     fraction = rob.fraction_in_cage if rob is not None else -1.0
     worst = rob.worst_q_cl if rob is not None and rob.worst_q_cl is not None else math.inf
-    return (-fraction, worst, quality_key(proposal.certificate))
+    return (-fraction, worst, quality_key(cert))
 
 
 @dataclass(frozen=True)
@@ -198,15 +205,19 @@ class PlanStats:
     """The planner's accounts (counts are deterministic under a seed; times are not).
 
     Attributes:
-        n_candidates: candidates made (sampled + transferred + refined).
-        n_sampled, n_transferred, n_refined: by origin.
+        n_candidates: candidates made (sampled + formed + transferred + refined).
+        n_sampled, n_formed, n_transferred, n_refined: by origin.
         n_screened: candidates scored by the screen (coarse labeller or networks).
         n_network_scored: candidates the pipeline scored.
+        n_robust_screened: candidates coarse-labelled under the perturbed poses.
         n_verified: full-resolution labeller calls on candidates.
-        n_robustness_labels: labeller calls under perturbed poses.
+        n_robustness_labels: labeller calls under perturbed poses (coarse robust screen and
+            full robustness figures).
         n_label_calls: every labeller call (coarse screen + verify + robustness).
         extra_sample_rounds: extra rounds of sampling run because no cage was verified yet.
-        refine_rounds: refinement rounds run.
+        rescue_rounds: refinement rounds run around near misses because no cage was verified.
+        refine_rounds: refinement rounds run around verified cages.
+        robust_rounds: refinement rounds run around the most robust cages, for robustness.
         converged: the refinement stopped because a round did not improve the best.
         stopped_by: ``"budget"``, ``"converged"``, ``"time_limit"`` or ``"label_cap"``.
         seconds: wall time of each stage and ``"total"``.
@@ -218,13 +229,17 @@ class PlanStats:
     n_sampled: int = 0
     n_transferred: int = 0
     n_refined: int = 0
+    n_formed: int = 0
     n_screened: int = 0
     n_network_scored: int = 0
+    n_robust_screened: int = 0
     n_verified: int = 0
     n_robustness_labels: int = 0
     n_label_calls: int = 0
     extra_sample_rounds: int = 0
+    rescue_rounds: int = 0
     refine_rounds: int = 0
+    robust_rounds: int = 0
     converged: bool = False
     stopped_by: str = "budget"
     seconds: dict[str, float] = field(default_factory=dict)

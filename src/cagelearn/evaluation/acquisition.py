@@ -57,6 +57,7 @@ from cagelearn.evaluation.proposals import (
     write_plan,
 )
 from cagelearn.planning import PlanBudget, PlanResult, TransferSource, plan_cages
+from cagelearn.planning.holding import DEFAULT_HOLD_TOP, DEFAULT_HOLD_TRIALS, HOLD_PARAMS
 from cagelearn.planning.inputs import ObjectQuery, read_query
 from cagelearn.plotting.io import save_figure
 from cagelearn.sampling import MAX_TOOLS
@@ -143,7 +144,9 @@ class AcquisitionTask:
         n_rotations: rotations each query is compared in.
         known_split, query_split: the dataset splits of the known and the novel objects.
         figure_families: Fig. 18 shows the first query of each of these families.
-        query: a photo or mask (PNG/JPG): propose cages for it instead of Table 2.
+        query: a photo or mask (PNG/JPG), a mesh (STL/OBJ/PLY), a polygon or disks (JSON/NPY)
+            (:func:`~cagelearn.planning.inputs.read_query`): propose cages for it instead of
+            Table 2.
         photo_metric: the retrieval used for a photo.
         n_proposals: proposals written for a photo (best first).
         photo_cages: with ``proposer=retrieval``, a query's candidates: the best
@@ -151,7 +154,7 @@ class AcquisitionTask:
         proposer: what proposes cages for ``query``: ``planner`` (search and verify,
             :mod:`cagelearn.planning`) or ``retrieval`` (the paper's transfer, re-ranked by the
             networks when ``rerank`` is set).
-        keep_units: take a polygon or disk ``query`` in workspace units as it is (default:
+        keep_units: take a mesh, polygon or disk ``query`` in workspace units as it is (default:
             normalise it like a photo).
         planner: Table 2 gains the planner's row (its top 25 from 25 proposals).
         budget: the planner's :class:`~cagelearn.planning.PlanBudget` fields.
@@ -197,6 +200,8 @@ class AcquisitionTask:
         tool_kinds: Sequence[str] | None = None,
         n_tools: Sequence[int] = (3, 4),
         time_limit_s: float | None = None,
+        hold_trials: int = DEFAULT_HOLD_TRIALS,
+        hold_top: int = DEFAULT_HOLD_TOP,
         n_resamples: int = DEFAULT_RESAMPLES,
         confidence: float = CONFIDENCE,
         compare: Sequence[str] = ("cage_top1", "qcl_top1"),
@@ -244,6 +249,9 @@ class AcquisitionTask:
                                 "robustness_poses": robustness_poses, "n_tools": tuple(n_tools),
                                 "time_limit_s": time_limit_s}
         self.tool_kinds = None if tool_kinds is None else list(tool_kinds)
+        if not (isinstance(hold_trials, int) and hold_trials >= 0):
+            raise ValueError(f"hold_trials must be an integer >= 0, got {hold_trials!r}")
+        self.hold = {"hold_trials": hold_trials, "hold_top": hold_top}
         if not (isinstance(n_resamples, int) and n_resamples >= 1):
             raise ValueError(f"n_resamples must be an integer >= 1, got {n_resamples!r}")
         if not 0 < confidence < 1:
@@ -276,13 +284,14 @@ class AcquisitionTask:
 
     def _plan(self, disks: np.ndarray, a_e: float, n_proposals: int, seed: int,
               source: TransferSource, kinds: Sequence[ToolKind], options: dict[str, Any],
-              pipeline: CagePipeline | None = None, robust_top: int | None = None
-              ) -> PlanResult:
-        """The planner's result for one object with this task's settings."""
+              pipeline: CagePipeline | None = None, robust_top: int | None = None,
+              hold: dict[str, int] | None = None) -> PlanResult:
+        """The planner's result for one object with this task's settings (``hold``: shake the
+        proposals, ``hold_trials`` and ``hold_top``)."""
         return plan_cages(disks, tool_kinds=kinds, n_proposals=n_proposals, budget=self.budget,
                           seed=seed, pipeline=pipeline, known=source, a_e=a_e,
                           labeller_options=options, robust_top=robust_top,
-                          **self.planner_options)
+                          **self.planner_options, **(hold or {}))
 
     def run(self, context: EvalContext) -> dict[str, Any]:
         store = DatasetStore.open(context.data_root)
@@ -401,8 +410,12 @@ class AcquisitionTask:
         pipeline = (context.pipeline(self.threshold)
                     if self.planner_options["screen"] == "networks" else None)
         plan = self._plan(query.disks, query.a_e, self.n_proposals, context.seed, source,
-                          self._kinds(known), labeller_options(store), pipeline)
-        settings = {**self.planner_options, "budget": dict(self.budget.__dict__),
+                          self._kinds(known), labeller_options(store), pipeline,
+                          hold=self.hold)
+        settings = {**self.planner_options, **self.hold, "hold_strength": {
+                        "step": HOLD_PARAMS.step, "t_max_s": HOLD_PARAMS.t_max,
+                        "escape_test": HOLD_PARAMS.escape_test, "engine": HOLD_PARAMS.engine},
+                    "budget": dict(self.budget.__dict__),
                     "transfer_metric": self.rerank_metric,
                     "n_tools": list(self.planner_options["n_tools"])}
         summary = write_plan(context.out_dir, query, plan, settings)

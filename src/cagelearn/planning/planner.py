@@ -50,6 +50,7 @@ from cagelearn.planning.candidates import (
     valid_configurations,
 )
 from cagelearn.planning.formations import formations, object_centre
+from cagelearn.planning.holding import DEFAULT_HOLD_TOP, is_weak, weak_reason, with_hold_rates
 from cagelearn.planning.labelling import SCREEN_CELLS_PER_RADIUS, ThreadedLabeller, passes_screen
 from cagelearn.planning.result import (
     Certificate,
@@ -72,6 +73,7 @@ from cagelearn.planning.robustness import (
     tools_seen_from,
 )
 from cagelearn.sampling import MAX_TOOLS, Configurations, band_limits, sample_configurations
+from cagelearn.simulation.hold import check_trials
 from cagelearn.tools import ToolKind, default_tool_kinds
 
 if TYPE_CHECKING:  # the networks (torch, Lightning) load only where screen='networks' uses them
@@ -499,6 +501,8 @@ def plan_cages(
     max_turn_deg: float = DEFAULT_TURN_DEG,
     n_threads: int | None = None,
     time_limit_s: float | None = None,
+    hold_trials: int = 0,
+    hold_top: int = DEFAULT_HOLD_TOP,
 ) -> PlanResult:
     """Verified partial cages for the object ``object_disks`` (``(N, 3)``, workspace units, at
     its identity pose); see the module docstring.
@@ -528,6 +532,9 @@ def plan_cages(
             object's centre); ``max_shift`` also separates proposals (module docstring).
         n_threads: labeller threads (default: the usable cores; results do not depend on it).
         time_limit_s: optional wall-clock cap (seconds); ``stats.stopped_by`` says if it hit.
+        hold_trials: shake each of the best ``hold_top`` proposals this many times
+            (:mod:`cagelearn.planning.holding`): each carries its hold rate, those shaken are
+            re-ranked by it, and a weak best cage is said in ``reason``; 0: no shaking.
 
     Raises ``ValueError`` naming a bad argument (unknown screen or ranking, bad counts, tools
     that cannot fit, an object too large for the workspace).
@@ -540,6 +547,9 @@ def plan_cages(
     _check_arguments(obj, kinds, n_tools, n_proposals, screen, rank_by, pipeline,
                      robustness_poses, robust_top, seed, a_e, max_shift, max_turn_deg,
                      time_limit_s)
+    if hold_trials:
+        check_trials(hold_trials)
+    _check_count("hold_top", hold_top, 1, what="")
     options = dict(labeller_options or {})
     unknown = sorted(set(options) - {"cells_per_radius", "n_theta"})
     if unknown:
@@ -556,9 +566,15 @@ def plan_cages(
     finally:
         search.close()
     stats = search.stats
+    if hold_trials and proposals:
+        mark = search.elapsed()
+        proposals = with_hold_rates(obj, proposals, kinds, hold_trials, seed, hold_top)
+        stats.seconds["hold"] = search.elapsed() - mark
     stats.seconds["total"] = search.elapsed()
     reason, unverified = (None, []) if proposals else (_no_cage_reason(search),
                                                        _unverified(search))
+    if proposals and is_weak(proposals[0]):
+        reason = weak_reason(proposals[0])
     res = search.full.grid.resolution
     resolution = {
         "cells_per_radius": search.full.cells_per_radius, "step": res.step,

@@ -14,6 +14,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cagelearn.caging.labels import CageLabel
+from cagelearn.simulation.hold import HoldRate
+
+WEAK_HOLD_RATE: float = 0.5
+"""A shaken proposal holding in fewer than this fraction of its trials is flagged weak."""
 
 PROVENANCE_KINDS = ("sampled", "transferred", "refined", "formed")
 """Where a candidate came from: PC-band sampling around the query, a known object's cage
@@ -150,6 +154,7 @@ class Proposal:
         robustness: the verdict under perturbed object poses (None if not measured).
         network: the pipeline's prediction (None without a pipeline).
         provenance: where the candidate came from.
+        hold: its hold rate when shaken (:mod:`cagelearn.planning.holding`; None if not).
     """
 
     rank: int
@@ -161,6 +166,7 @@ class Proposal:
     robustness: Robustness | None
     network: NetworkScore | None
     provenance: Provenance
+    hold: HoldRate | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (arrays as nested lists)."""
@@ -169,6 +175,8 @@ class Proposal:
             **_candidate_json(self, verified=True),
             "robustness": None if self.robustness is None else asdict(self.robustness),
             "network": None if self.network is None else asdict(self.network),
+            "hold_rate": None if self.hold is None else self.hold.to_dict(),
+            "weak": self.hold is not None and self.hold.rate < WEAK_HOLD_RATE,
         }
 
 
@@ -254,7 +262,8 @@ class PlanResult:
     Attributes:
         proposals: verified partial cages, best first (empty if none was found).
         unverified: when no cage was verified, the best screened candidates, marked as such.
-        reason: why ``proposals`` is empty (None otherwise).
+        reason: why ``proposals`` is empty, or that the best is only a weak cage (None
+            otherwise).
         ranked_by: ``"quality"`` (in C_cage, lowest Q_cl, largest margin) or ``"robust"``.
         screen: ``"coarse"`` (the labeller at a coarse grid) or ``"networks"``.
         resolution: the verifying grid (``cells_per_radius``, ``step``, ``n_theta``,

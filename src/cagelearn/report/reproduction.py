@@ -69,6 +69,9 @@ PAPER_ESCAPE_R: dict[str, float] = {"disk": -0.608, "clench": -0.462, "cone": -0
 
 ESCAPE_CLAIM = "escape time falls as Q_cl rises"
 ESCAPE_NOTE = (
+    "Escape rows made on the old pymunk simulation are superseded: it let objects sink into "
+    "tools by up to 11 smaller radii and leave complete cages (49 of 240 trials in "
+    "`python -m benchmarks.escape_engines`); on Box2D, 0 of 2,400 ([physics.md](../physics.md)). "
     "Escape: `hull` is our reading of the paper's escape test (the object's centre of mass "
     "outside the convex hull of the tool disk centres), `separated` asks the object to get "
     "clear of the tools. Each carries a confound (the hull test fires early when a claw wraps "

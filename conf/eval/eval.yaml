@@ -6,12 +6,13 @@ defaults:
 
 seed: 0                   # every random draw of the task derives from it
 num_threads: auto         # torch threads: auto = the cores idle at start; N; null = one per core
+                          # (a task without networks, e.g. acquisition query=PATH, loads no torch)
 device: cpu               # where the networks run: cpu or cuda
 data_root: ${paths.data_dir}/pc_band   # the dataset the task draws objects and labels from
 models:                   # pretrained (the shipped networks), checkpoint files or train.py run dirs
   mask: pretrained
   clearance: pretrained
-query: null               # task=acquisition: a photo/mask, polygon or disks file to propose cages for
+query: null               # task=acquisition: a photo/mask, mesh, polygon or disks file to propose cages for
 
 paths:
   root_dir: ${oc.env:PROJECT_ROOT,.}

@@ -203,7 +203,8 @@ def read_parquet(
             "the file is corrupted or was changed after the manifest was written"
         )
     try:
-        table = pq.read_table(pa.BufferReader(data), page_checksum_verification=True)
+        # one file: ParquetFile reads it without pq.read_table's dataset layer (~0.15 s import)
+        table = pq.ParquetFile(pa.BufferReader(data), page_checksum_verification=True).read()
     except (pa.ArrowException, OSError) as exc:
         raise ValueError(f"{path}: unreadable Parquet (truncated or corrupted?): {exc}") from exc
     meta = table.schema.metadata or {}

@@ -1,14 +1,18 @@
-"""A user's object from a file: a photo or mask, a polygon or a union of disks.
+"""A user's object from a file: a photo or mask, a mesh, a polygon or a union of disks.
 
 * ``.png``, ``.jpg``, ``.jpeg``, ``.bmp``, ``.tif``, ``.tiff``: a photo or mask
   (:func:`cagelearn.acquisition.photo.read_photo`: Otsu threshold, one piece).
+* ``.stl``, ``.obj``, ``.ply``: a 3-D mesh, made planar as the datasets' mesh objects are
+  (:func:`cagelearn.shapes.meshes.mesh_file_outline`): its most probable stable resting pose on
+  a table, seen from above (the silhouette, one piece). Needs ``cagelearn[meshes]``.
 * ``.npy``: shape ``(N, 2)`` polygon vertices or ``(N, 3)`` disks ``x, y, r``.
 * ``.json``: an object with a ``"polygon"`` key (``[[x, y], ...]``, optional ``"holes"``: a list
   of such rings) or a ``"disks"`` key (``[[x, y, r], ...]``).
 
-Like photos, polygons and disks are normalised to the workspace: area centroid at the origin,
-circumradius ``DEFAULT_CIRCUMRADIUS`` units. With ``keep_units=True`` polygons and disks are
-taken as workspace units as they are. ``workspace = (input - input_origin) * scale``.
+Like photos, meshes, polygons and disks are normalised to the workspace: area centroid at the
+origin, circumradius ``DEFAULT_CIRCUMRADIUS`` units. With ``keep_units=True`` meshes, polygons and
+disks are taken as workspace units as they are. ``workspace = (input - input_origin) * scale``
+(for a mesh, ``input`` is its ``x, y`` in the resting pose).
 """
 
 from __future__ import annotations
@@ -28,9 +32,11 @@ from cagelearn.acquisition.photo import PhotoQuery, read_photo
 from cagelearn.disks import approximate_by_disks
 from cagelearn.geometry import Disks, as_disks
 from cagelearn.shapes import DEFAULT_CIRCUMRADIUS
+from cagelearn.shapes.meshes import RestingPose, mesh_file_outline
 from cagelearn.shapes.record import as_single_polygon, normalize_polygon, polygon_frame
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+MESH_SUFFIXES = (".stl", ".obj", ".ply")
 
 
 @dataclass(frozen=True)
@@ -39,13 +45,16 @@ class ObjectQuery:
 
     Attributes:
         path: the file it came from.
-        kind: ``"image"``, ``"polygon"`` or ``"disks"``.
-        disks: the object's disks ``(N, 3)`` (the disk approximation of a photo or polygon).
+        kind: ``"image"``, ``"mesh"``, ``"polygon"`` or ``"disks"``.
+        disks: the object's disks ``(N, 3)`` (the disk approximation of a photo, mesh or
+            polygon).
         a_e: the approximation error of those disks (0 for disks given as such).
         scale: workspace units per input unit (per pixel for an image).
         input_origin: the input point ``(x, y)`` that became the origin (for an image the pixel
             ``(col, row)``).
         photo: the photo with its pixel frame (images only).
+        resting_pose: the pose the mesh rests in, its ``transform`` (4, 4) taking the file's
+            coordinates to the table frame (z up) whose ``x, y`` are the input (meshes only).
     """
 
     path: str
@@ -55,13 +64,20 @@ class ObjectQuery:
     scale: float
     input_origin: tuple[float, float]
     photo: PhotoQuery | None = None
+    resting_pose: RestingPose | None = None
 
     def frame(self) -> dict[str, Any]:
         """How the input maps to the workspace, for ``proposals.json``."""
         rule = ("pixel (col, row) = input_origin + (x, -y) / scale" if self.kind == "image"
                 else "(x, y) = (input - input_origin) * scale")
-        return {"kind": self.kind, "scale": self.scale, "input_origin": list(self.input_origin),
-                "rule": rule}
+        frame = {"kind": self.kind, "scale": self.scale, "input_origin": list(self.input_origin),
+                 "rule": rule}
+        if self.resting_pose is not None:
+            frame["rule"] += "; input = the mesh's (x, y) after resting_pose.transform"
+            frame["resting_pose"] = {"index": self.resting_pose.index,
+                                     "probability": self.resting_pose.probability,
+                                     "transform": self.resting_pose.transform.tolist()}
+        return frame
 
 
 def read_query(path: str | os.PathLike, *, keep_units: bool = False, max_disks: int = 100
@@ -76,6 +92,12 @@ def read_query(path: str | os.PathLike, *, keep_units: bool = False, max_disks: 
         photo = read_photo(file, max_disks=max_disks)
         return ObjectQuery(os.fspath(path), "image", photo.disks, photo.a_e,
                            1.0 / photo.pixels_per_unit, photo.origin, photo)
+    if suffix in MESH_SUFFIXES:
+        try:
+            outline, pose = mesh_file_outline(file)
+        except ImportError as error:  # the meshes extra is not installed
+            raise ValueError(f"query file {os.fspath(path)!r}: {error}") from None
+        return _placed(file, "mesh", outline, keep_units, max_disks, pose)
     if suffix == ".npy":
         try:
             array = np.load(file, allow_pickle=False)
@@ -90,7 +112,8 @@ def read_query(path: str | os.PathLike, *, keep_units: bool = False, max_disks: 
     if suffix == ".json":
         return _from_json(file, keep_units, max_disks)
     raise ValueError(f"query file {os.fspath(path)!r}: unknown type {suffix!r}; expected an "
-                     f"image ({', '.join(IMAGE_SUFFIXES)}), .npy or .json")
+                     f"image ({', '.join(IMAGE_SUFFIXES)}), a mesh ({', '.join(MESH_SUFFIXES)}),"
+                     " .npy or .json")
 
 
 def _from_json(file: Path, keep_units: bool, max_disks: int) -> ObjectQuery:
@@ -122,14 +145,20 @@ def _from_polygon(file: Path, exterior: np.ndarray, holes: list[np.ndarray], kee
         polygon = as_single_polygon(shapely.Polygon(exterior, holes), name)
     except (ValueError, GEOSException) as error:
         raise ValueError(f"{name} is not a valid polygon: {error}") from None
+    return _placed(file, "polygon", polygon, keep_units, max_disks)
+
+
+def _placed(file: Path, kind: str, polygon: shapely.Polygon, keep_units: bool, max_disks: int,
+            resting_pose: RestingPose | None = None) -> ObjectQuery:
+    """The query of one valid ``polygon`` (input units), normalised unless ``keep_units``."""
     scale, origin, placed = 1.0, (0.0, 0.0), polygon
     if not keep_units:
         centre, extent = polygon_frame(polygon)
         scale, origin = DEFAULT_CIRCUMRADIUS / extent, (float(centre[0]), float(centre[1]))
         placed = normalize_polygon(polygon, DEFAULT_CIRCUMRADIUS)
     approximation = approximate_by_disks(placed, max_disks=max_disks)
-    return ObjectQuery(str(file), "polygon", approximation.disks, float(approximation.a_e),
-                       float(scale), origin)
+    return ObjectQuery(str(file), kind, approximation.disks, float(approximation.a_e),
+                       float(scale), origin, resting_pose=resting_pose)
 
 
 def _from_disks(file: Path, array: np.ndarray, keep_units: bool) -> ObjectQuery:

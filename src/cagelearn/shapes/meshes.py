@@ -17,12 +17,14 @@ on it). The planar object is then either
 
 Meshes are read as data from the ``pybullet_data`` folder that the ``pybullet`` package installs:
 its 1,000 random grasping objects ``random_urdfs/NNN/NNN.obj`` form the training pool, and a few
-real objects (duck, teddy, bunny, ...) are kept out of it as novel test objects. Both packages
+real objects (duck, teddy, bunny, ...) are kept out of it as novel test objects. Any other mesh
+file goes the same way (:func:`mesh_file_outline`, e.g. a user's query). Both packages
 (``trimesh``, ``pybullet``) are the optional extra ``cagelearn[meshes]``.
 """
 
 from __future__ import annotations
 
+import os
 from collections import Counter
 from dataclasses import dataclass
 from functools import cache
@@ -60,6 +62,7 @@ name -> mesh file relative to the pybullet_data folder."""
 _MAX_MESH_DRAWS = 50
 _MIN_FACE_AREA = 1e-12  # relative area under which projected (edge-on) triangles are dropped
 _MIN_PART_FRACTION = 1e-3
+_FLAT = 1e-9  # a mesh is flat where its vertices' spread across their plane is below this share
 _EXTRA = "pip install 'cagelearn[meshes]' (trimesh and pybullet)"
 
 
@@ -98,31 +101,52 @@ def pool_mesh_file(pool_index: int) -> str:
     return f"random_urdfs/{pool_index:03d}/{pool_index:03d}.obj"
 
 
-@cache
-def load_mesh(mesh_file: str) -> Any:
-    """The ``trimesh.Trimesh`` of ``mesh_file`` (relative to the pybullet_data folder), merged
-    into one mesh. Raises ``FileNotFoundError`` naming a missing file."""
+def _trimesh() -> Any:
+    """The ``trimesh`` module; ``ImportError`` saying how to install it if it is missing."""
     try:
         import trimesh
     except ImportError as exc:
         raise ImportError(f"mesh objects are loaded with trimesh: {_EXTRA}") from exc
-    path = mesh_data_path() / mesh_file
-    if not path.is_file():
-        raise FileNotFoundError(f"mesh file {mesh_file!r} is not in pybullet_data ({path})")
-    mesh = trimesh.load(path, force="mesh", process=True)
-    if len(mesh.faces) == 0:
-        raise MeshSkipped("empty", f"mesh {mesh_file!r} has no faces")
+    return trimesh
+
+
+def read_mesh(path: str | os.PathLike, name: str) -> Any:
+    """The ``trimesh.Trimesh`` in the file at ``path`` (any format trimesh reads: ``.stl``,
+    ``.obj``, ``.ply``, ...), merged into one mesh. Raises :class:`MeshSkipped` naming it
+    (``name``) for a file trimesh cannot parse (``"unreadable"``) or one without faces
+    (``"empty"``)."""
+    trimesh = _trimesh()
+    try:
+        mesh = trimesh.load(path, force="mesh", process=True)
+    except Exception as exc:  # trimesh's parsers fail on a bad file with many error types
+        raise MeshSkipped("unreadable", f"cannot read mesh {name!r}: "
+                          f"{type(exc).__name__}: {exc}") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise MeshSkipped("empty", f"mesh {name!r} has no faces")
     return mesh
 
 
 @cache
-def resting_poses(mesh_file: str) -> tuple[RestingPose, ...]:
-    """The stable resting poses of ``mesh_file``, most probable first (deterministic)."""
-    import trimesh
+def load_mesh(mesh_file: str) -> Any:
+    """The ``trimesh.Trimesh`` of ``mesh_file`` (relative to the pybullet_data folder), merged
+    into one mesh. Raises ``FileNotFoundError`` naming a missing file."""
+    path = mesh_data_path() / mesh_file
+    if not path.is_file():
+        raise FileNotFoundError(f"mesh file {mesh_file!r} is not in pybullet_data ({path})")
+    return read_mesh(path, mesh_file)
 
-    transforms, probabilities = trimesh.poses.compute_stable_poses(load_mesh(mesh_file))
+
+def stable_poses(mesh: Any, name: str) -> tuple[RestingPose, ...]:
+    """The stable resting poses of the ``trimesh.Trimesh`` ``mesh``, most probable first
+    (deterministic). Raises :class:`MeshSkipped` naming it (``name``) for a flat mesh (all
+    vertices in one plane: no volume to rest on) or one without a pose."""
+    spread = np.linalg.svd(mesh.vertices - mesh.vertices.mean(axis=0), compute_uv=False)
+    if spread[-1] <= _FLAT * spread[0]:
+        raise MeshSkipped("flat", f"mesh {name!r} is flat (all its vertices lie in one plane), "
+                          "so it has no resting pose; give its outline as a polygon instead")
+    transforms, probabilities = _trimesh().poses.compute_stable_poses(mesh)
     if len(probabilities) == 0:
-        raise MeshSkipped("no pose", f"mesh {mesh_file!r} has no stable resting pose")
+        raise MeshSkipped("no pose", f"mesh {name!r} has no stable resting pose")
     order = np.argsort(-np.asarray(probabilities), kind="stable")
     return tuple(
         RestingPose(index=int(k), transform=np.asarray(transforms[k]), probability=float(p))
@@ -130,10 +154,38 @@ def resting_poses(mesh_file: str) -> tuple[RestingPose, ...]:
     )
 
 
+@cache
+def resting_poses(mesh_file: str) -> tuple[RestingPose, ...]:
+    """The stable resting poses of ``mesh_file`` (pybullet_data), most probable first."""
+    return stable_poses(load_mesh(mesh_file), mesh_file)
+
+
 def mesh_outline(
     mesh_file: str, pose: RestingPose, mode: str = "projection", height_fraction: float = 0.5
 ) -> Polygon:
-    """The planar object of ``mesh_file`` resting in ``pose`` (mesh units, unnormalised).
+    """The planar object of ``mesh_file`` (pybullet_data) resting in ``pose`` (mesh units,
+    unnormalised): :func:`resting_outline` of its mesh."""
+    return resting_outline(load_mesh(mesh_file), mesh_file, pose, mode, height_fraction)
+
+
+def mesh_file_outline(path: str | os.PathLike, mode: str = "projection"
+                      ) -> tuple[Polygon, RestingPose]:
+    """The planar object of the mesh in the file at ``path`` (any format trimesh reads) in its
+    most probable stable resting pose, and that pose: the held-out meshes' rule. Mesh units,
+    unnormalised; :class:`MeshSkipped` naming the file as :func:`read_mesh`,
+    :func:`stable_poses` and :func:`resting_outline` raise it."""
+    name = os.fspath(path)
+    mesh = read_mesh(path, name)
+    pose = stable_poses(mesh, name)[0]
+    return resting_outline(mesh, name, pose, mode), pose
+
+
+def resting_outline(
+    mesh: Any, name: str, pose: RestingPose, mode: str = "projection",
+    height_fraction: float = 0.5,
+) -> Polygon:
+    """The planar object of the ``trimesh.Trimesh`` ``mesh`` (called ``name`` in messages)
+    resting in ``pose`` (mesh units, unnormalised).
 
     ``mode`` is one of :data:`SLICE_MODES`; ``height_fraction`` (in (0, 1)) places the
     ``"section"`` plane. Raises :class:`MeshSkipped` for an open mesh in section mode, an empty
@@ -141,7 +193,7 @@ def mesh_outline(
     """
     if mode not in SLICE_MODES:
         raise ValueError(f"mode must be one of {SLICE_MODES}, got {mode!r}")
-    mesh = load_mesh(mesh_file).copy()
+    mesh = mesh.copy()
     mesh.apply_transform(pose.transform)
     if mode == "projection":
         outline = _projection(mesh)
@@ -149,10 +201,10 @@ def mesh_outline(
         if not 0 < height_fraction < 1:
             raise ValueError(f"height_fraction must be in (0, 1), got {height_fraction}")
         if not mesh.is_watertight:
-            raise MeshSkipped("not watertight", f"mesh {mesh_file!r} is open; a section of it "
+            raise MeshSkipped("not watertight", f"mesh {name!r} is open; a section of it "
                               "has no closed outline")
         outline = _section(mesh, height_fraction)
-    name = f"{mode} of mesh {mesh_file!r} in pose {pose.index}"
+    name = f"{mode} of mesh {name!r} in pose {pose.index}"
     if outline.is_empty or outline.area <= 0:
         raise MeshSkipped("empty slice", f"the {name} is empty")
     try:

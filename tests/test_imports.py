@@ -27,8 +27,9 @@ def test_planning_imports_no_torch_or_lightning(module):
     assert run.stdout.strip() == "[]", f"{module} imports {run.stdout.strip()}"
 
 
-def test_the_query_command_line_never_imports_torch(tmp_path):
-    """``python eval.py task=acquisition query=PHOTO``, traced by ``-X importtime``."""
+def test_the_query_command_line_never_imports_torch_or_matplotlib(tmp_path):
+    """``python eval.py task=acquisition query=PHOTO``, traced by ``-X importtime``: no torch,
+    and no matplotlib either (``proposals.png`` is drawn with OpenCV)."""
     run = subprocess.run(
         [sys.executable, "-X", "importtime", str(ROOT / "eval.py"), "task=acquisition",
          f"query={ROOT / 'tests' / 'data' / 'drill_photo.jpg'}", f"hydra.run.dir={tmp_path}",
@@ -37,7 +38,8 @@ def test_the_query_command_line_never_imports_torch(tmp_path):
     assert run.returncode == 0, run.stderr[-3000:]
     imported = {line.rsplit("|", 1)[1].strip().split(".")[0]
                 for line in run.stderr.splitlines() if line.startswith("import time:")}
-    assert "cagelearn" in imported and imported.isdisjoint(HEAVY), imported & set(HEAVY)
+    heavy = {*HEAVY, "matplotlib"}
+    assert "cagelearn" in imported and imported.isdisjoint(heavy), imported & heavy
     assert (tmp_path / "proposals.json").is_file()
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["run/num_threads"] is None  # no torch threads to set

@@ -10,9 +10,16 @@ import shapely
 import trimesh
 from test_eval_acquisition import SMALL_BUDGET, check_planned, eval_py
 
+from cagelearn.disks import approximate_by_disks
 from cagelearn.planning.inputs import read_query
 from cagelearn.shapes import DEFAULT_CIRCUMRADIUS
-from cagelearn.shapes.meshes import MeshSkipped, mesh_file_outline
+from cagelearn.shapes.meshes import (
+    HELD_OUT_MESHES,
+    MeshSkipped,
+    held_out_mesh_shape,
+    mesh_data_path,
+    mesh_file_outline,
+)
 
 L_OUTLINE = shapely.Polygon([(0, 0), (30, 0), (30, 8), (8, 8), (8, 25), (0, 25)])
 """The L's footprint (mesh units): a 30 x 8 bar and an 8 x 25 bar sharing a corner."""
@@ -45,6 +52,12 @@ def test_a_mesh_rests_on_its_footprint_in_every_format(tmp_path: Path):
         assert frame["kind"] == "mesh" and len(frame["resting_pose"]["transform"]) == 4
     kept = read_query(tmp_path / "l.obj", keep_units=True)  # mesh units as workspace units
     assert kept.scale == 1.0 and np.max(np.abs(kept.disks[:, :2])) > DEFAULT_CIRCUMRADIUS
+
+
+def test_a_held_out_mesh_as_a_query_is_the_datasets_object():
+    query = read_query(mesh_data_path() / HELD_OUT_MESHES["duck"])  # pybullet_data's duck
+    expected = approximate_by_disks(held_out_mesh_shape("duck").polygon, max_disks=100)
+    assert np.array_equal(query.disks, expected.disks) and query.a_e == expected.a_e
 
 
 def test_a_mesh_query_plans_through_eval_py(tmp_path: Path):

@@ -1,5 +1,6 @@
-"""Figures of cage acquisition: Fig. 18 (retrieved objects and acquired cages), Fig. 20
-(retrieval under disturbances), Fig. 21 (cages proposed on a photo)."""
+"""Figures of cage acquisition: Fig. 18 (retrieved objects and acquired cages) and Fig. 20
+(retrieval under disturbances). The cages proposed for a photo (Fig. 21) are
+``proposals.png``, drawn by :mod:`cagelearn.evaluation.proposals`."""
 
 from __future__ import annotations
 
@@ -8,15 +9,12 @@ from dataclasses import dataclass
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.collections import PatchCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
 
 from cagelearn.acquisition.known import KnownSet
-from cagelearn.acquisition.photo import PhotoQuery
 from cagelearn.acquisition.retrieval import Retrieval
 from cagelearn.acquisition.scoring import QueryScores
-from cagelearn.acquisition.transfer import CageOutcome, tool_disk_list
+from cagelearn.acquisition.transfer import tool_disk_list
 from cagelearn.acquisition.views import rotate_image
 from cagelearn.geometry import Disks, transform_disks
 from cagelearn.plotting.scene import draw_scene
@@ -27,16 +25,6 @@ OBJECT_HALF = 16.0
 CAGE_HALF = 30.0
 """Half side of the panels that show a cage around an object."""
 
-PROPOSAL_COLOUR = "#d62728"
-
-
-def verdict(outcome: CageOutcome, i: int) -> str:
-    """A short caption of the labeller's verdict on cage ``i``."""
-    if outcome.collision[i]:
-        return "collision"
-    if outcome.in_cage[i]:
-        return f"C_cage, Q_cl {outcome.q_cl[i]:.2f}"
-    return "free, not caged"
 
 
 @dataclass(frozen=True)
@@ -72,7 +60,7 @@ def fig18(rows: Sequence[Fig18Row], known: KnownSet, n_objects: int = 5, n_cages
         for j in range(n_cages):
             ax = ax_row[1 + n_objects + j]
             if j < len(tools):
-                draw_scene(ax, row.query_disks, tools[j], title=verdict(row.scores.top25, j),
+                draw_scene(ax, row.query_disks, tools[j], title=row.scores.top25.verdict(j),
                            half=CAGE_HALF)
             else:
                 ax.axis("off")
@@ -107,39 +95,3 @@ def _image(ax, image: np.ndarray, title: str) -> None:
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_title(title, fontsize=5, pad=2)
-
-
-def fig21(photo: PhotoQuery, tool_disks: Sequence[Disks], captions: Sequence[str]) -> Figure:
-    """The photo with each proposed cage (tools in red) and the object's disks (outlined); the
-    view widens beyond the photo where tools reach past its border."""
-    n = max(len(tool_disks), 1)
-    height, width = photo.image.shape[:2]
-    lo, hi = np.array([0.0, 0.0]), np.array([width, height], dtype=float)
-    for tools in tool_disks:
-        centres = photo.to_pixels(tools[:, :2])
-        reach = tools[:, 2:] * photo.pixels_per_unit
-        lo = np.minimum(lo, (centres - reach).min(axis=0))
-        hi = np.maximum(hi, (centres + reach).max(axis=0))
-    span = hi - lo
-    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.2 * span[1] / span[0] + 0.4),
-                             squeeze=False)
-    for ax, tools, caption in zip(axes[0], tool_disks, captions, strict=False):
-        ax.imshow(photo.image)
-        _pixel_disks(ax, photo, photo.disks, face="none", edge="#1f5fbf", width=0.4)
-        _pixel_disks(ax, photo, tools, face=PROPOSAL_COLOUR, edge="none", width=0.0)
-        ax.set_title(caption, fontsize=7)
-    for ax in axes[0]:
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(hi[1], lo[1])
-        ax.set_xticks([])
-        ax.set_yticks([])
-    return fig
-
-
-def _pixel_disks(ax, photo: PhotoQuery, disks: Disks, face: str, edge: str, width: float
-                 ) -> None:
-    centres = photo.to_pixels(disks[:, :2])
-    patches = [Circle(tuple(c), r * photo.pixels_per_unit) for c, r in
-               zip(centres, disks[:, 2], strict=True)]
-    ax.add_collection(PatchCollection(patches, facecolor=face, edgecolor=edge, linewidth=width,
-                                      alpha=0.85))

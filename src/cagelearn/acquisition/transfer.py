@@ -79,6 +79,14 @@ class CageOutcome:
         return CageOutcome(self.in_cage[idx], self.collision[idx], self.q_cl[idx],
                            self.eps_col[idx])
 
+    def verdict(self, i: int) -> str:
+        """A short caption of the labeller's verdict on cage ``i``."""
+        if self.collision[i]:
+            return "collision"
+        if self.in_cage[i]:
+            return f"C_cage, Q_cl {self.q_cl[i]:.2f}"
+        return "free, not caged"
+
 
 def judge(object_disks: ArrayLike, kinds: Sequence[ToolKind], cages: Cages,
           **labeller_options: Any) -> CageOutcome:

@@ -19,7 +19,6 @@ from cagelearn.acquisition.bootstrap import (
     resample_indices,
     table_intervals,
 )
-from cagelearn.acquisition.figures import Fig18Row, fig18, verdict
 from cagelearn.acquisition.known import Cages, KnownSet, known_set
 from cagelearn.acquisition.queries import QueryObject, novel_queries
 from cagelearn.acquisition.rerank import ORDERS, rerank
@@ -59,11 +58,12 @@ from cagelearn.evaluation.proposals import (
 from cagelearn.planning import PlanBudget, PlanResult, TransferSource, plan_cages
 from cagelearn.planning.holding import DEFAULT_HOLD_TOP, DEFAULT_HOLD_TRIALS, HOLD_PARAMS
 from cagelearn.planning.inputs import ObjectQuery, read_query
-from cagelearn.plotting.io import save_figure
+from cagelearn.plotting.raster import write_png
 from cagelearn.sampling import MAX_TOOLS
 from cagelearn.tools import ToolKind
 
-if TYPE_CHECKING:  # torch and Lightning load only where the networks or the VAE are used
+if TYPE_CHECKING:  # torch, Lightning and matplotlib load only where the networks or figures are
+    from cagelearn.acquisition.figures import Fig18Row
     from cagelearn.pipeline import CagePipeline
 
 log = logging.getLogger(__name__)
@@ -302,6 +302,9 @@ class AcquisitionTask:
 
     def _table(self, context: EvalContext, store: DatasetStore, known: KnownSet
                ) -> dict[str, Any]:
+        from cagelearn.acquisition.figures import Fig18Row, fig18  # matplotlib: Table 2 only
+        from cagelearn.plotting.io import save_figure
+
         queries = novel_queries(store, self.n_queries, self.query_split)
         names = list(dict.fromkeys(self.metrics + ([self.rerank_metric] if self.rerank else [])))
         metrics = load_metrics(names, known, self.vae, context.device)
@@ -461,9 +464,9 @@ class AcquisitionTask:
             "proposals": proposals,
         }
         path = write_json_atomically(context.out_dir / "proposals.json", result)
-        captions = [f"#{i + 1}: {verdict(outcome, i)}" for i in range(min(3, len(top)))]
-        figure = save_figure(proposals_figure(query, tools[:3], captions),
-                             context.out_dir / "proposals.png")
+        captions = [f"#{i + 1}: {outcome.verdict(i)}" for i in range(min(3, len(top)))]
+        figure = write_png(proposals_figure(query, tools[:3], captions),
+                           context.out_dir / "proposals.png")
         log.info("%d proposals for %s: %s, %s", len(proposals), self.query, path, figure)
         return {
             "query": str(self.query),

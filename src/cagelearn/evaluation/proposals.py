@@ -3,7 +3,8 @@
 The planner (:mod:`cagelearn.planning`) searches and verifies by default; the paper's
 retrieval-only proposals (the closest known objects' cages, transferred) stay available. Both
 write ``proposals.json`` (the object, how its file maps to the workspace, the proposals best
-first with their certificates) and ``proposals.png``.
+first with their certificates) and ``proposals.png`` (drawn by :mod:`cagelearn.plotting.raster`:
+this module loads no matplotlib).
 """
 
 from __future__ import annotations
@@ -14,16 +15,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.figure import Figure
 
-from cagelearn.acquisition.figures import fig21
 from cagelearn.geometry import Disks
 from cagelearn.planning import PlanResult
 from cagelearn.planning.inputs import ObjectQuery
-from cagelearn.plotting.io import save_figure
-from cagelearn.plotting.scene import draw_scene
+from cagelearn.plotting import raster
 
 N_SHOWN = 3
 """Proposals drawn in ``proposals.png``."""
@@ -71,17 +68,20 @@ def plan_caption(entry: Mapping[str, Any]) -> str:
 
 
 def proposals_figure(query: ObjectQuery, tool_disks: Sequence[Disks], captions: Sequence[str]
-                     ) -> Figure:
-    """The first proposals on the photo (images) or in the workspace (polygons, disks)."""
+                     ) -> raster.Image:
+    """The first proposals side by side, each under its caption: on the photo (images; the
+    view widens where tools reach past its border) or in the workspace (meshes, polygons,
+    disks); the object alone, "no verified cage", when there is none."""
+    tools = [np.asarray(t, dtype=np.float64).reshape(-1, 3) for t in tool_disks]
+    shown = tools or [np.zeros((0, 3))]
     if query.photo is not None:
-        return fig21(query.photo, list(tool_disks), list(captions))
-    n = max(len(tool_disks), 1)
-    fig, axes = plt.subplots(1, n, figsize=(3.0 * n, 3.2), squeeze=False)
-    for ax, tools, caption in zip(axes[0], tool_disks, captions, strict=False):
-        draw_scene(ax, query.disks, tools, title=caption)
-    if not tool_disks:
-        draw_scene(axes[0][0], query.disks, None, title="no verified cage")
-    return fig
+        lo, hi = raster.photo_extent(query.photo, tools)
+        panels = [raster.photo_panel(query.photo, t, lo, hi) for t in shown]
+    else:
+        panels = [raster.workspace_panel(query.disks, t) for t in shown]
+    texts = list(captions) if tools else ["no verified cage"]
+    return raster.side_by_side([raster.captioned(p, c) for p, c in
+                                zip(panels, texts, strict=True)])
 
 
 def write_plan(out_dir: Path, query: ObjectQuery, result: PlanResult,
@@ -90,7 +90,7 @@ def write_plan(out_dir: Path, query: ObjectQuery, result: PlanResult,
     for ``results.json``."""
     plan = result.to_dict()
     shown = plan["proposals"][:N_SHOWN] or plan["unverified"][:N_SHOWN]
-    figure = save_figure(
+    figure = raster.write_png(
         proposals_figure(query, [np.asarray(e["tool_disks"]) for e in shown],
                          [plan_caption(e) for e in shown]),
         out_dir / "proposals.png")

@@ -12,11 +12,8 @@ import string
 from functools import cache, reduce
 from pathlib import Path
 
-import matplotlib
 import numpy as np
 import shapely
-from matplotlib.font_manager import FontProperties
-from matplotlib.textpath import TextPath
 from shapely.geometry import Polygon
 
 from cagelearn.shapes.record import SIZE_RANGE, as_single_polygon, has_neck, normalize_polygon
@@ -50,6 +47,8 @@ _GLYPH_SIZE = 100.0  # TextPath size: large enough for a fine curve approximatio
 
 def font_path(font_file: str) -> Path:
     """Path of ``font_file`` inside matplotlib's bundled ``fonts/ttf`` folder."""
+    import matplotlib  # here, not at import: a query needs no glyphs (its import takes ~0.3 s)
+
     path = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / font_file
     if not path.is_file():
         raise ValueError(f"font_file {font_file!r} is not bundled with matplotlib ({path})")
@@ -65,6 +64,9 @@ def glyph_polygon(font_file: str, char: str) -> Polygon:
     """
     if len(char) != 1:
         raise ValueError(f"char must be a single character, got {char!r}")
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.textpath import TextPath
+
     path = TextPath((0, 0), char, size=_GLYPH_SIZE, prop=FontProperties(fname=font_path(font_file)))
     rings = [Polygon(r) for r in path.to_polygons(closed_only=True) if len(r) >= 4]
     if not rings:

@@ -84,18 +84,25 @@ def proposals_figure(query: ObjectQuery, tool_disks: Sequence[Disks], captions: 
                                 zip(panels, texts, strict=True)])
 
 
+def plan_document(query: ObjectQuery, result: PlanResult, settings: Mapping[str, Any]
+                  ) -> dict[str, Any]:
+    """The content of the planner's ``proposals.json`` (schema:
+    :mod:`cagelearn.planning.schema`): the object, the planner's settings and its result."""
+    return {**query_header(query), "proposer": "planner", "settings": dict(settings),
+            **result.to_dict()}
+
+
 def write_plan(out_dir: Path, query: ObjectQuery, result: PlanResult,
                settings: Mapping[str, Any]) -> dict[str, Any]:
     """``proposals.json`` and ``proposals.png`` of the planner's ``result``; returns the summary
     for ``results.json``."""
-    plan = result.to_dict()
+    plan = plan_document(query, result, settings)
     shown = plan["proposals"][:N_SHOWN] or plan["unverified"][:N_SHOWN]
     figure = raster.write_png(
         proposals_figure(query, [np.asarray(e["tool_disks"]) for e in shown],
                          [plan_caption(e) for e in shown]),
         out_dir / "proposals.png")
-    content = {**query_header(query), "proposer": "planner", "settings": dict(settings), **plan}
-    path = write_json_atomically(out_dir / "proposals.json", content)  # last: the result
+    path = write_json_atomically(out_dir / "proposals.json", plan)  # last: the result
     best = plan["proposals"][0] if plan["proposals"] else None
     return {
         "query": query.path,

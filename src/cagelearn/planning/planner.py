@@ -84,6 +84,10 @@ RANKINGS = ("quality", "robust")
 N_UNVERIFIED_SHOWN = 5
 """Best screened candidates listed (as unverified) when no cage was verified."""
 
+STAGES = ("candidates", "screen", "verify", "refine", "robustness", "hold")
+"""The stages ``plan_cages(on_stage=...)`` reports as each starts, in order (some may be
+skipped: ``hold`` without ``hold_trials``, the rest when a time limit or cap stops the search)."""
+
 
 @dataclass(frozen=True)
 class PlanBudget:
@@ -182,8 +186,10 @@ class _Search:
 
     def __init__(self, obj: Disks, kinds: Sequence[ToolKind], budget: PlanBudget,
                  options: Mapping[str, Any], screen: str, pipeline: CagePipeline | None,
-                 n_threads: int | None, time_limit_s: float | None) -> None:
+                 n_threads: int | None, time_limit_s: float | None,
+                 on_stage: Callable[[str], None] | None = None) -> None:
         self.obj, self.kinds, self.budget = obj, tuple(kinds), budget
+        self.on_stage = on_stage
         self.screen, self.pipeline = screen, pipeline
         self.pool = CandidatePool.empty()
         self.start = time.perf_counter()
@@ -209,6 +215,11 @@ class _Search:
     # --- accounting -------------------------------------------------------------------------
     def elapsed(self) -> float:
         return time.perf_counter() - self.start
+
+    def stage(self, name: str) -> None:
+        """Tell ``on_stage`` that stage ``name`` starts (see :data:`STAGES`)."""
+        if self.on_stage is not None:
+            self.on_stage(name)
 
     def check_time(self) -> None:
         if self.time_limit_s is not None and self.elapsed() > self.time_limit_s:
@@ -503,6 +514,7 @@ def plan_cages(
     time_limit_s: float | None = None,
     hold_trials: int = 0,
     hold_top: int = DEFAULT_HOLD_TOP,
+    on_stage: Callable[[str], None] | None = None,
 ) -> PlanResult:
     """Verified partial cages for the object ``object_disks`` (``(N, 3)``, workspace units, at
     its identity pose); see the module docstring.
@@ -535,6 +547,8 @@ def plan_cages(
         hold_trials: shake each of the best ``hold_top`` proposals this many times
             (:mod:`cagelearn.planning.holding`): each carries its hold rate, those shaken are
             re-ranked by it, and a weak best cage is said in ``reason``; 0: no shaking.
+        on_stage: called with each stage's name (:data:`STAGES`) as it starts, from the
+            calling thread (a progress display; it must not raise).
 
     Raises ``ValueError`` naming a bad argument (unknown screen or ranking, bad counts, tools
     that cannot fit, an object too large for the workspace).
@@ -555,11 +569,13 @@ def plan_cages(
     if unknown:
         raise ValueError(f"labeller_options takes cells_per_radius and n_theta, got {unknown}")
     source = TransferSource(known) if isinstance(known, KnownSet) else known
-    search = _Search(obj, kinds, budget, options, screen, pipeline, n_threads, time_limit_s)
+    search = _Search(obj, kinds, budget, options, screen, pipeline, n_threads, time_limit_s,
+                     on_stage)
     try:
         _search(search, source, n_tools, seed, a_e)
         search.stats.n_candidates = len(search.pool)
         mark = search.elapsed()
+        search.stage("robustness")
         proposals = _proposals(search, n_proposals, seed, rank_by, robustness_poses,
                                robust_top, max_shift, np.radians(max_turn_deg))
         search.stats.seconds["robustness"] = search.elapsed() - mark
@@ -568,6 +584,7 @@ def plan_cages(
     stats = search.stats
     if hold_trials and proposals:
         mark = search.elapsed()
+        search.stage("hold")
         proposals = with_hold_rates(obj, proposals, kinds, hold_trials, seed, hold_top)
         stats.seconds["hold"] = search.elapsed() - mark
     stats.seconds["total"] = search.elapsed()
@@ -591,6 +608,7 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
     b, stats, seconds = search.budget, search.stats, search.stats.seconds
     try:
         mark = search.elapsed()
+        search.stage("candidates")
         if b.n_samples:
             search.sample([seed, 0], n_tools, a_e)
         if b.n_formations:
@@ -604,10 +622,12 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
             stats.n_transferred = len(search.add(configs, prov))
         seconds["candidates"] = search.elapsed() - mark
         mark = search.elapsed()
+        search.stage("screen")
         everything = np.arange(len(search.pool), dtype=np.int64)
         search.score(everything, reserve=b.n_verify + b.n_verify_formed)
         seconds["screen"] = search.elapsed() - mark
         mark = search.elapsed()
+        search.stage("verify")
         formed = np.array([p.kind == "formed" for p in search.pool.provenance], dtype=bool)
         search.verify(search.screened_best(everything[~formed], b.n_verify)
                       + search.screened_best(everything[formed], b.n_verify_formed))
@@ -620,6 +640,7 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
             search.verify(search.screened_best(more, b.n_verify))
         seconds["verify"] = search.elapsed() - mark
         mark = search.elapsed()
+        search.stage("refine")
         search.refine(np.random.default_rng([seed, 1]))
         seconds["refine"] = search.elapsed() - mark
         if stats.converged and stats.stopped_by == "budget":

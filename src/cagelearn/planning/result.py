@@ -19,10 +19,11 @@ from cagelearn.simulation.hold import HoldRate
 WEAK_HOLD_RATE: float = 0.5
 """A shaken proposal holding in fewer than this fraction of its trials is flagged weak."""
 
-PROVENANCE_KINDS = ("sampled", "transferred", "refined", "formed")
+PROVENANCE_KINDS = ("sampled", "transferred", "refined", "formed", "edited")
 """Where a candidate came from: PC-band sampling around the query, a known object's cage
-transferred to it, a perturbation of an earlier candidate, or a formation placed at the query's
-ends and concavities (:mod:`cagelearn.planning.formations`)."""
+transferred to it, a perturbation of an earlier candidate, a formation placed at the query's
+ends and concavities (:mod:`cagelearn.planning.formations`), or tools placed by hand in the cage
+studio (:mod:`cagelearn.studio`; never made by the planner)."""
 
 
 @dataclass(frozen=True)

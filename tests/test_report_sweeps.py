@@ -56,20 +56,21 @@ def make_run(sweep: str, seed: int, metrics: dict[str, float], *, data: str = "p
 
 
 def cage_ratio_runs() -> list[Run]:
-    """3 seeds of multires / singleres at 10 % and 20 %: test MSE / AUROC of seed s are
-    ``base + step * s``, F1 curves ``0.5 + 0.1 * s`` at every threshold."""
-    cells = {  # (arch, ratio): (mse base, mse step, auroc base)
-        ("multires", 0.1): (0.10, 0.01, 0.80),   # beats singleres on MSE, loses on AUROC
-        ("singleres", 0.1): (0.30, 0.01, 0.90),
-        ("multires", 0.2): (0.12, 0.02, 0.85),   # overlaps singleres at 20 % and itself at 10 %
-        ("singleres", 0.2): (0.13, 0.02, 0.85),
+    """3 seeds of multires / singleres at 10 % and 20 %: test MSE of seed s is ``mse[s]``,
+    AUROC ``base + 0.01 * s``, F1 curves ``0.5 + 0.1 * s`` at every threshold."""
+    cells = {  # (arch, ratio): (mse per seed, auroc base)
+        ("multires", 0.1): ((0.10, 0.11, 0.12), 0.80),  # beats singleres on MSE, not on AUROC
+        ("singleres", 0.1): ((0.30, 0.31, 0.32), 0.90),
+        # the per-seed differences to singleres at 20 % and to itself at 10 % straddle 0
+        ("multires", 0.2): ((0.14, 0.10, 0.18), 0.85),
+        ("singleres", 0.2): ((0.15, 0.12, 0.18), 0.85),
     }
     runs = []
-    for (arch, ratio), (mse, step, auroc) in cells.items():
+    for (arch, ratio), (mse, auroc) in cells.items():
         for s in SEEDS:
             curves = {"thresholds": [0.0, 0.5, 1.0], "f1": [0.5 + 0.1 * s] * 3,
                       "accuracy": [0.6] * 3}
-            runs.append(make_run("cage_ratio", s, {"test/mse": mse + step * s,
+            runs.append(make_run("cage_ratio", s, {"test/mse": mse[s],
                                                    "test/auroc": auroc + 0.01 * s,
                                                    "test/ap": 0.9, "test/f1": 0.8,
                                                    "test/acc": 0.7},
@@ -188,8 +189,12 @@ def test_mask_objects_trend_and_dataset_findings():
     assert len(errorbars(report.figure.axes[0])) == 2 and len(report.table_rows) == 4
     trend = [f for f in report.findings if f.metric == "test/auroc" and f.context == "pc_band"]
     assert [(f.a, f.b, f.verdict) for f in trend] == [("1 object", "all objects", HOLDS)]
-    general = [f for f in report.findings if f.context == "1 object"]
-    assert {f.verdict for f in general} == {INCONCLUSIVE}  # 0.61 vs 0.62; AP equal
+    general = {f.metric: f for f in report.findings if f.context == "1 object"}
+    # AUROC 0.61 vs 0.62: the intervals overlap, but every seed is 0.01 lower on PC-general
+    auroc = general["test/auroc"]
+    assert auroc.unpaired.direction == "unresolved" and auroc.paired.direction == "a < b"
+    assert auroc.verdict == DOES_NOT_HOLD
+    assert general["test/ap"].verdict == INCONCLUSIVE  # AP equal
 
 
 def test_clearance_objects_claims_follow_the_object_count():

@@ -2,12 +2,15 @@
 
 A :class:`Finding` sets two :class:`~cagelearn.report.seeds.SeedSummary` side by side (``a``
 and ``b``), with the direction the paper reports (``expected``: ``"a < b"`` or ``"a > b"``) and
-what :func:`~cagelearn.report.seeds.resolve` makes of their 95 % Student-t intervals
-(``observed``). The verdict is :data:`HOLDS` where the intervals separate in the paper's
-direction, :data:`DOES_NOT_HOLD` where they separate the other way and :data:`INCONCLUSIVE` where
-they overlap (or a side has one seed). :func:`best_of` tests a claim that one of several values
-is the smallest (largest): it holds only where that value's interval separates from every
-other's. Findings go to Markdown (:func:`markdown_lines`) and to JSON (:func:`write_findings`,
+what the 95 % interval of ``a - b`` says (``observed``): the paired t interval of the per-seed
+differences where the two share seeds, else the bounds of their own t intervals
+(:func:`~cagelearn.report.differences.difference`; both are kept, :attr:`Finding.paired` and
+:attr:`Finding.unpaired`). The verdict is :data:`HOLDS` where that interval excludes 0 in the
+paper's direction, :data:`DOES_NOT_HOLD` where it excludes 0 the other way and
+:data:`INCONCLUSIVE` where it holds 0 (or a side has one seed); an inconclusive finding still
+bounds the effect (:meth:`Finding.bound`). :func:`best_of` tests a claim that one of several
+values is the smallest (largest): it holds only where that value separates from every other.
+Findings go to Markdown (:func:`markdown_lines`) and to JSON (:func:`write_findings`,
 :func:`read_findings`) for pages that gather the verdicts of several sweeps.
 """
 
@@ -20,13 +23,22 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from cagelearn.report.seeds import SeedSummary, resolve
+from cagelearn.report.differences import (
+    Difference,
+    difference,
+    excluded_text,
+    paired_difference,
+    unpaired_difference,
+)
+from cagelearn.report.seeds import SeedSummary
 
 HOLDS = "holds"
 DOES_NOT_HOLD = "does not hold"
 INCONCLUSIVE = "inconclusive"
 DIRECTIONS = ("a < b", "a > b")
-INTERVAL = "95 % Student-t interval of the mean over seeds"
+INTERVAL = ("95 % Student-t interval of a - b: of the per-seed differences where the two share "
+            "seeds (paired), else the bounds of the two 95 % Student-t intervals of the means "
+            "over seeds (unpaired)")
 """The interval every verdict rests on (written into the JSON)."""
 
 
@@ -42,7 +54,8 @@ class Finding:
         a, b: what the two values are (``"multires"``, ``"singleres"``).
         a_value, b_value: the two values over seeds.
         expected: the paper's direction, ``"a < b"`` or ``"a > b"``.
-        observed: ``resolve(a_value, b_value)``: ``"a < b"``, ``"a > b"`` or ``"unresolved"``.
+        observed: ``difference(a_value, b_value).direction``: ``"a < b"``, ``"a > b"`` or
+            ``"unresolved"``.
         verdict: :data:`HOLDS`, :data:`DOES_NOT_HOLD` or :data:`INCONCLUSIVE`.
         note: how the comparison was made, where it is not a plain pair.
     """
@@ -60,12 +73,42 @@ class Finding:
     verdict: str
     note: str = ""
 
+    @property
+    def paired(self) -> Difference | None:
+        """``a - b`` paired by seed; None where the two share fewer than two seeds."""
+        return paired_difference(self.a_value, self.b_value)
+
+    @property
+    def unpaired(self) -> Difference:
+        """``a - b`` from the two intervals of the means."""
+        return unpaired_difference(self.a_value, self.b_value)
+
+    @property
+    def difference(self) -> Difference:
+        """The ``a - b`` the verdict rests on: :attr:`paired` where there is one."""
+        return difference(self.a_value, self.b_value)
+
+    def bound(self) -> str:
+        """What an inconclusive finding excludes (``"no difference larger than X (..% of
+        singleres)"``, the percentage of the value with the larger mean size); empty for a
+        resolved one."""
+        if self.verdict != INCONCLUSIVE:
+            return ""
+        d = self.difference
+        larger = max((self.a, self.a_value.mean), (self.b, self.b_value.mean),
+                     key=lambda item: abs(item[1]))
+        return excluded_text(d.low, d.high, larger)
+
     def to_dict(self) -> dict[str, Any]:
-        """The finding as JSON-ready data (NaN bounds of one-seed values as None)."""
+        """The finding as JSON-ready data (NaN bounds of one-seed values as None), with its
+        paired (None where there is none) and unpaired differences."""
         data = asdict(self)
         for key in ("a_value", "b_value"):
             data[key] = {k: None if isinstance(v, float) and math.isnan(v) else v
                          for k, v in data[key].items()}
+        paired = self.paired
+        data["paired"] = None if paired is None else paired.to_dict()
+        data["unpaired"] = self.unpaired.to_dict()
         return data
 
     @classmethod
@@ -75,7 +118,8 @@ class Finding:
             nan = {k: math.nan if d[k] is None else float(d[k]) for k in ("sd", "low", "high")}
             return SeedSummary(int(d["n"]), float(d["mean"]), nan["sd"], nan["low"],
                                nan["high"], tuple(d["seeds"]), tuple(d["values"]))
-        fields = {**data, "a_value": summary(data["a_value"]), "b_value": summary(data["b_value"])}
+        fields = {k: v for k, v in data.items() if k not in ("paired", "unpaired")}
+        fields.update(a_value=summary(data["a_value"]), b_value=summary(data["b_value"]))
         return cls(**fields)
 
 
@@ -92,7 +136,7 @@ def verdict(expected: str, observed: str) -> str:
 def compare(sweep: str, claim: str, context: str, metric: str, a: tuple[str, SeedSummary],
             b: tuple[str, SeedSummary], expected: str, note: str = "") -> Finding:
     """The finding of value ``a`` against ``b`` (``(label, summary)`` each)."""
-    observed = resolve(a[1], b[1])
+    observed = difference(a[1], b[1]).direction
     return Finding(sweep, claim, context, metric, a[0], b[0], a[1], b[1], expected, observed,
                    verdict(expected, observed), note)
 
@@ -111,14 +155,16 @@ def best_of(sweep: str, claim: str, context: str, metric: str,
         return None
     sign = 1.0 if expected == "a < b" else -1.0
     others = {k: v for k, v in values.items() if k != claimed}
-    pairs = {k: verdict(expected, resolve(values[claimed], v)) for k, v in others.items()}
+    pairs = {k: verdict(expected, difference(values[claimed], v).direction)
+             for k, v in others.items()}
     if DOES_NOT_HOLD in pairs.values():
         overall = DOES_NOT_HOLD
     else:
         overall = HOLDS if set(pairs.values()) == {HOLDS} else INCONCLUSIVE
     rival = min((k for k, v in pairs.items() if v == overall), key=lambda k: sign * others[k].mean)
     best = min(values, key=lambda k: sign * values[k].mean)
-    separated = all(resolve(values[best], v) == expected for k, v in values.items() if k != best)
+    separated = all(difference(values[best], v).direction == expected
+                    for k, v in values.items() if k != best)
     note = (f"best by mean: {best}, {'' if separated else 'not '}separated from every other "
             f"value ({len(values)} values)")
     return compare(sweep, claim, context, metric, (claimed, values[claimed]),
@@ -132,27 +178,43 @@ def interval_text(value: SeedSummary) -> str:
     return f"{value.mean:.4g} [{value.low:.4g}, {value.high:.4g}] (n={value.n})"
 
 
+def difference_text(finding: Finding, sep: str = "; ") -> str:
+    """``"a − b paired +0.01 [..] (n=3); unpaired +0.01 [..] (n=3/3)"``: the paired difference
+    first (the one the verdict rests on), ``"none (no two shared seeds)"`` without one."""
+    paired = finding.paired
+    return (f"a − b paired {'none (no two shared seeds)' if paired is None else paired.text()}"
+            f"{sep}unpaired {finding.unpaired.text()}")
+
+
 def markdown_lines(findings: Sequence[Finding]) -> list[str]:
     """A ``## Findings`` section: one row per finding (empty for none)."""
     if not findings:
         return []
     lines = ["## Findings", "",
-             f"Each row sets two values side by side: mean [{INTERVAL}] (n seeds). A verdict "
-             "needs the intervals to separate: **holds** in the paper's direction, **does not "
-             "hold** in the other; overlapping intervals (or one seed) are **inconclusive**.", "",
-             "| paper's claim | where | metric | a | b | paper | ours | verdict | note |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "Each row sets two values side by side: mean [95 % Student-t interval of the mean "
+             "over seeds] (n seeds), and their difference a − b with its 95 % interval, paired "
+             "by seed (the t interval of the per-seed differences) where the two share seeds and "
+             "unpaired (the values the two intervals allow). The verdict rests on the paired "
+             "interval where there is one: **holds** where it excludes 0 in the paper's "
+             "direction, **does not hold** where it excludes 0 the other way, **inconclusive** "
+             "where it holds 0 (or one seed); an inconclusive row states the smallest "
+             "difference its interval excludes.", "",
+             "| paper's claim | where | metric | a | b | a − b | paper | ours | verdict | note |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for f in findings:
+        bound = f.bound()
+        verdict_cell = f"**{f.verdict}**" + (f": {bound}" if bound else "")
         lines.append(f"| {f.claim} | {f.context} | {f.metric} | {f.a}: {interval_text(f.a_value)}"
-                     f" | {f.b}: {interval_text(f.b_value)} | {_named(f, f.expected)} | "
-                     f"{_named(f, f.observed)} | **{f.verdict}** | {f.note} |")
+                     f" | {f.b}: {interval_text(f.b_value)} | {difference_text(f, '<br>')} | "
+                     f"{_named(f, f.expected)} | {_named(f, f.observed)} | {verdict_cell} | "
+                     f"{f.note} |")
     return lines
 
 
 def _named(finding: Finding, direction: str) -> str:
-    """``"multires < singleres"`` of ``"a < b"``; ``"overlap"`` of ``"unresolved"``."""
+    """``"multires < singleres"`` of ``"a < b"``; ``"0 inside"`` of ``"unresolved"``."""
     if direction not in DIRECTIONS:
-        return "overlap"
+        return "0 inside"
     return f"{finding.a} {direction[2]} {finding.b}"
 
 

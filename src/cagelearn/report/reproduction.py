@@ -30,7 +30,15 @@ from typing import Any
 
 from cagelearn.report import sweeps as sweep_reports
 from cagelearn.report.__main__ import write_report
-from cagelearn.report.findings import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE, Finding, interval_text
+from cagelearn.report.differences import excluded_text
+from cagelearn.report.findings import (
+    DOES_NOT_HOLD,
+    HOLDS,
+    INCONCLUSIVE,
+    Finding,
+    difference_text,
+    interval_text,
+)
 from cagelearn.report.runs import Run, read_sweep
 from cagelearn.report.sweep_plan import planned_runs, sweep_arguments
 
@@ -157,8 +165,12 @@ def verdict_of(verdicts: Sequence[tuple[str, str]]) -> str:
 
 
 def _finding_text(f: Finding) -> str:
+    """The context's two values, their paired and unpaired ``a − b`` and, where inconclusive,
+    the smallest difference the interval excludes."""
+    bound = f.bound()
     return (f"{f.context}: {f.a} {interval_text(f.a_value)} vs {f.b} "
-            f"{interval_text(f.b_value)}")
+            f"{interval_text(f.b_value)}; {difference_text(f)}"
+            + (f" → **{bound}**" if bound else ""))
 
 
 def sweep_rows(findings: Sequence[Finding], command: str, compute: str) -> list[Row]:
@@ -225,9 +237,10 @@ def acquisition_rows(results: dict[str, Any], command: str, label: str = "") -> 
             verdict = (HOLDS if observed == sign else
                        INCONCLUSIVE if observed == "0" else DOES_NOT_HOLD)
         paper = PAPER_TABLE2.get(a, {}).get(column), PAPER_TABLE2.get(b, {}).get(column)
+        bound = f" → **{excluded_text(low, high)}**" if verdict == INCONCLUSIVE else ""
         by_claim[claim].append((
-            f"{a} − {b}, {COLUMN_NAMES.get(column, column)}: {d:+.3g} [{low:+.3g}, {high:+.3g}]",
-            f"{a} {paper[0]} vs {b} {paper[1]}", verdict))
+            f"{a} − {b}, {COLUMN_NAMES.get(column, column)}: {d:+.3g} [{low:+.3g}, {high:+.3g}]"
+            f"{bound}", f"{a} {paper[0]} vs {b} {paper[1]}", verdict))
     rows = []
     for claim, items in by_claim.items():
         rows.append(Row(claim + label, "; ".join(p for _, p, _ in items),
@@ -258,9 +271,29 @@ def vae_sweep_rows(table: dict[str, Any], command: str) -> list[Row]:
                 f"{training}; {r.compute}" if r.compute else training) for r in rows]
 
 
+VERDICT_KINDS = (HOLDS, DOES_NOT_HOLD, INCONCLUSIVE, "mixed", "superseded")
+
+
+def verdict_counts(rows: Sequence[Row]) -> dict[str, int]:
+    """Rows per kind of verdict (:data:`VERDICT_KINDS`: a row's common verdict, ``mixed`` or
+    ``superseded``)."""
+    counts = dict.fromkeys(VERDICT_KINDS, 0)
+    for row in rows:
+        kind = row.verdict.strip("*").split(":")[0]
+        counts[kind] = counts.get(kind, 0) + 1
+    return counts
+
+
+def counts_text(rows: Sequence[Row]) -> str:
+    """``"Verdicts of the 19 rows: 1 holds, 3 does not hold, ..."``."""
+    counts = verdict_counts(rows)
+    return (f"Verdicts of the {len(rows)} rows: "
+            + ", ".join(f"{n} {kind}" for kind, n in counts.items()) + ".")
+
+
 def _table(rows: Sequence[Row]) -> list[str]:
-    lines = ["| finding (paper) | paper | ours: mean [95 % interval] (n) | verdict | command | "
-             "compute |", "|---|---|---|---|---|---|"]
+    lines = ["| finding (paper) | paper | ours: mean [95 % interval] (n); a − b | verdict | "
+             "command | compute |", "|---|---|---|---|---|---|"]
     lines += [f"| {r.finding} | {r.paper} | {r.ours} | {r.verdict} | {r.command} | {r.compute} |"
               for r in rows]
     return lines
@@ -301,11 +334,19 @@ def build(runs_dir: Path, results_dir: Path, scale: str) -> tuple[str, dict[str,
     lines = ["# Reproduction: the paper's findings at a real budget", "",
              "Made by `python -m cagelearn.report.reproduction` from the archived sweep runs "
              f"(`docs/results/runs/*/{scale}`) and the eval results in `reproduction/`. A "
-             "verdict needs the 95 % intervals to separate: **holds** in the paper's "
-             "direction, **does not hold** in the other, **inconclusive** where they overlap. "
-             "Sweep intervals: Student t over seeds; escape: Fisher z over configurations; "
-             "acquisition: paired percentile bootstrap over query objects.", "",
-             *_table(rows)]
+             "verdict needs the 95 % interval of the difference to exclude 0: **holds** in the "
+             "paper's direction, **does not hold** in the other, **inconclusive** where it "
+             "holds 0; an inconclusive comparison states the smallest difference its interval "
+             "excludes (**no difference larger than X**, X = the larger bound's size). Sweeps: "
+             "the two arms of a comparison ran at the same seeds (the same seed gives the same "
+             "initialisation stream and shuffle, and on one dataset the same object subset and "
+             "set compositions), so the verdict rests on the paired interval, the Student t "
+             "interval of the per-seed differences a − b (valid whatever the seed shares, as "
+             "seeds are independent); the unpaired one (the values of a − b that the two arms' own "
+             "Student t intervals allow) stands beside it, and is used only where two arms "
+             "share fewer than two seeds. Escape: Fisher z over configurations; acquisition: "
+             "paired percentile bootstrap over query objects.", "",
+             *_table(rows), "", counts_text(rows)]
     if any(r.finding.startswith(ESCAPE_CLAIM) for r in rows):
         lines += ["", ESCAPE_NOTE]
     if reports:

@@ -5,7 +5,7 @@ choices) are the same but for ``seed``; :func:`group_by_config` finds those cell
 :func:`summarize` turns a metric of one cell into a :class:`SeedSummary`. Runs of other
 configurations are never pooled: asking for one summary over them is refused naming the keys
 that differ, and so is a seed that occurs twice. Two summaries :func:`resolve` a comparison only
-when their intervals do not overlap.
+when their intervals do not overlap (:mod:`.differences` pairs them by seed where it can).
 """
 
 from __future__ import annotations
@@ -128,16 +128,26 @@ def summarize(runs: Sequence[Run], metric: str) -> SeedSummary:
                        tuple(values[i] for i in order))
 
 
+def direction(low: float, high: float) -> str:
+    """What an interval of ``a - b`` says: ``"a < b"`` below 0, ``"a > b"`` above 0, else
+    (it holds 0, or a bound is NaN) ``"unresolved"``."""
+    if high < 0:
+        return "a < b"
+    if low > 0:
+        return "a > b"
+    return "unresolved"
+
+
+def unpaired_bounds(a: SeedSummary, b: SeedSummary) -> tuple[float, float]:
+    """``(a.low - b.high, a.high - b.low)``: the values of ``a - b`` the two intervals allow
+    (NaN for a summary of one seed); it excludes 0 exactly where the intervals separate."""
+    return a.low - b.high, a.high - b.low
+
+
 def resolve(a: SeedSummary, b: SeedSummary) -> str:
     """``"a < b"``, ``"a > b"`` when the intervals separate, else ``"unresolved"`` (also for a
     summary of one seed)."""
-    if not (math.isfinite(a.low) and math.isfinite(b.low)):
-        return "unresolved"
-    if a.high < b.low:
-        return "a < b"
-    if b.high < a.low:
-        return "a > b"
-    return "unresolved"
+    return direction(*unpaired_bounds(a, b))
 
 
 def check_seed_list(seeds: Sequence[int]) -> list[int]:

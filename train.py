@@ -69,11 +69,14 @@ def best_checkpoint(callbacks: list[Any]) -> ModelCheckpoint | None:
     return next((c for c in callbacks if isinstance(c, ModelCheckpoint) and c.monitor), None)
 
 
-def log_run_info(loggers: list[Logger], cfg: DictConfig, data_summary: dict[str, Any]) -> None:
-    """Send the resolved config and the DataModule summary to every logger (rank zero only)."""
+def log_run_info(loggers: list[Logger], cfg: DictConfig, data_summary: dict[str, Any],
+                 record: dict[str, Any]) -> None:
+    """Send the resolved config, the DataModule summary and the run record (:func:`run_record`:
+    the torch threads used, versions, dataset hash) to every logger (rank zero only)."""
     resolved = OmegaConf.to_container(cfg, resolve=True)
     for logger in loggers:
-        logger.log_hyperparams({"config": resolved, "data_summary": data_summary})
+        logger.log_hyperparams({"config": resolved, "data_summary": data_summary,
+                                "run": record})
         if isinstance(logger, TensorBoardLogger):  # its experiment is a no-op off rank zero
             logger.experiment.add_text("config", f"```yaml\n{OmegaConf.to_yaml(resolved)}\n```")
 
@@ -120,7 +123,7 @@ def run_record(data_root: Path) -> dict[str, Any]:
     manifest = data_root / "manifest.json"
     return {
         "run/num_threads": torch.get_num_threads(),
-        "run/torch": torch.__version__,
+        "run/torch": str(torch.__version__),  # a str subclass: plain for the hparams YAML
         "run/lightning": lightning.__version__,
         "run/numpy": numpy.__version__,
         "run/dataset_sha256": (hashlib.sha256(manifest.read_bytes()).hexdigest()
@@ -139,7 +142,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     ``perf/wall_s`` is the wall time of this start (the last part, for a resumed run). The mask
     task also writes the test F1 / accuracy curves to ``test_curves.json`` and, with
     ``calibrate``, its calibration (stored in the best checkpoint too, ``calibration.json``,
-    ``reliability.png``) and the natural-prevalence ``test/natural_...`` metrics.
+    ``reliability.png``), the natural-prevalence ``test/natural_...`` metrics, the headline
+    ``calibration/ece`` (calibrated, natural prevalence) and ``ece_keys`` (what each ECE is:
+    ``test/ece`` is the raw one on the balanced test set).
     """
     started = time.perf_counter()
     out_dir = Path(cfg.paths.output_dir)
@@ -170,7 +175,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
 
     data_summary = datamodule.summary()  # sets the DataModule up (once)
     log.info("data: %s", json.dumps(data_summary, sort_keys=True))
-    log_run_info(trainer.loggers, cfg, data_summary)
+    record = run_record(Path(str(cfg.data.root)))
+    log_run_info(trainer.loggers, cfg, data_summary, record)
     checkpoint = best_checkpoint(callbacks)
     best_score, early_stopped = None, False
     if cfg.train:
@@ -205,15 +211,18 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             "best_model_path": best_path,
             "global_step": trainer.global_step,
             "early_stopped": early_stopped,
-            **run_record(Path(str(cfg.data.root))),
+            **record,
         }
     )
     for callback in callbacks:
         if isinstance(callback, TrainingThroughput):
             metrics.update(callback.summary())
     if trainer.is_global_zero and cfg.test and cfg.task.name == "mask" and cfg.calibrate:
+        from cagelearn.models.calibrate import ECE_KEYS
+
         metrics.update(calibrate(model, datamodule, best_path, out_dir,
                                  trainer.loggers))
+        metrics["ece_keys"] = ECE_KEYS  # which ECE is which (calibration/ece: the headline)
     metrics["perf/wall_s"] = time.perf_counter() - started  # this start only (not resumed parts)
     if trainer.is_global_zero:
         write_metrics(out_dir / METRICS_FILE, metrics)

@@ -25,5 +25,5 @@ resume: false             # true (the sweeps): a run whose output dir holds metr
 train: true               # fit the model
 test: true                # then test the best checkpoint (the last weights if none was saved)
 calibrate: true           # mask task: fit p_cage's calibration on the natural val split after testing
-num_threads: auto         # torch threads: auto = the cores idle at start (1 on a busy machine); N; null = one per core
+num_threads: auto         # torch threads: auto = the cores this process may use (affinity, cgroup quota; never the load); N; null = one per core
 float32_matmul_precision: high   # torch.set_float32_matmul_precision, applied on CUDA machines only

@@ -16,12 +16,14 @@ from pathlib import Path
 import lightning
 import pytest
 import torch
+import yaml
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf, open_dict
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from cagelearn.checkpoints import load_calibration
+from cagelearn.runtime import usable_cores
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
@@ -174,8 +176,17 @@ def test_limited_run_logs_to_tensorboard_and_resumes_exactly(tmp_path):
     assert calibration is not None and calibration.method == "platt"
     assert calibration.to_dict() == json.loads((first / "calibration.json").read_text())
     assert (first / "reliability.png").stat().st_size > 5_000
-    assert metrics["run/num_threads"] >= 1
+    # num_threads: auto is the cores this process may use, recorded in metrics and hparams
+    assert metrics["run/num_threads"] == usable_cores() == torch.get_num_threads()
+    hparams = yaml.safe_load((first / "tensorboard" / "hparams.yaml").read_text())
+    assert hparams["run"]["run/num_threads"] == metrics["run/num_threads"]
     assert len(metrics["run/dataset_sha256"]) == 64 and metrics["early_stopped"] is False
+    # the headline ECE is the calibrated one at natural prevalence; every ECE says what it is
+    assert metrics["calibration/ece"] == metrics["test/natural_ece_calibrated"]
+    assert (metrics["calibration/ece_balanced_after_prior_shift"]
+            == metrics["test/balanced_ece_shifted"])
+    assert {"balanced", "raw"} <= set(metrics["ece_keys"]["test/ece"].replace(",", "").split())
+    assert {k for k in metrics if "ece" in k and k != "ece_keys"} <= set(metrics["ece_keys"])
 
     last = first / "checkpoints" / "last.ckpt"
     resumed = run_train(

@@ -5,7 +5,7 @@ defaults:
   - task: placement
 
 seed: 0                   # every random draw of the task derives from it
-num_threads: auto         # torch threads: auto = the cores idle at start; N; null = one per core
+num_threads: auto         # torch threads: auto = the cores this process may use (never the load); N; null = one per core
                           # (a task without networks, e.g. acquisition query=PATH, loads no torch)
 device: cpu               # where the networks run: cpu or cuda
 data_root: ${paths.data_dir}/pc_band   # the dataset the task draws objects and labels from

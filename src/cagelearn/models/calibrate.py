@@ -4,6 +4,7 @@ The val split at its natural C_cage prevalence (every labelled configuration of 
 fits the :class:`~cagelearn.calibration.Calibration` (Platt scaling) and its decision threshold;
 the test split is then scored at its natural prevalence (AP, AUROC, ECE and Brier, raw, prior-
 corrected and calibrated) and on the balanced test set after the logit prior shift to its 50 %.
+Of the ECEs, :data:`HEADLINE_ECE` is the headline; :data:`ECE_KEYS` says what each one is.
 """
 
 from __future__ import annotations
@@ -38,6 +39,24 @@ def predict_probabilities(
     """Raw ``p_cage`` and the 0/1 labels ``(N,)`` of every batch of ``loader``."""
     probs, targets = predict(model, loader)
     return probs, targets["in_cage"].round().astype(np.int64)
+
+
+HEADLINE_ECE = "calibration/ece"
+"""The headline calibration figure: ECE of the calibrated ``p_cage`` on the test split at its
+natural C_cage prevalence (the same value as ``test/natural_ece_calibrated``)."""
+
+ECE_KEYS: dict[str, str] = {
+    HEADLINE_ECE: "headline: calibrated p_cage, test split at its natural C_cage prevalence",
+    "calibration/ece_balanced_after_prior_shift": "calibrated p_cage shifted by the logit prior "
+        "correction to the balanced test set's 50 % C_cage (= test/balanced_ece_shifted)",
+    "test/ece": "raw p_cage, balanced test set (50 % C_cage), torchmetrics during testing",
+    "test/balanced_ece_raw": "raw p_cage, balanced test set (50 % C_cage)",
+    "test/balanced_ece_shifted": "calibrated p_cage shifted to the balanced test set's 50 %",
+    "test/natural_ece_raw": "raw p_cage, test split at its natural C_cage prevalence",
+    "test/natural_ece_prior": "p_cage corrected for the training C_cage ratio only, natural test",
+    "test/natural_ece_calibrated": "calibrated p_cage, natural test split (= calibration/ece)",
+}
+"""What each ECE of a calibrated mask run's ``metrics.json`` is (written there as ``ece_keys``)."""
 
 
 @dataclass(frozen=True)
@@ -77,6 +96,8 @@ def calibrate_mask(model: CageLitModule, datamodule: CageDataModule) -> Calibrat
     for name, probs in (("raw", p_bal), ("shifted", balanced(p_bal))):
         for key in ("ece", "brier"):
             metrics[f"test/balanced_{key}_{name}"] = calibration_report(probs, y_bal)[key]
+    metrics[HEADLINE_ECE] = metrics["test/natural_ece_calibrated"]
+    metrics["calibration/ece_balanced_after_prior_shift"] = metrics["test/balanced_ece_shifted"]
     return CalibrationOutcome(calibration, metrics, reliability(p_test, y_test),
                               reliability(calibration(p_test), y_test))
 

@@ -1,0 +1,109 @@
+"""Where may the last tool go (the paper's Fig. 14/15) for the current formation.
+
+One tool of the formation is moved over a ``size x size`` grid of placements
+(:func:`cagelearn.evaluation.placement.placement_grid`: kind and angle kept, collisions left
+out); the networks score every collision-free placement at once, and the grid labeller's
+truth is then computed in the background, the placements the networks rate highest first, so
+the page can outline the true region where it is known.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cagelearn.evaluation.placement import placement_grid
+from cagelearn.geometry import Disks
+from cagelearn.planning.labelling import ThreadedLabeller
+from cagelearn.studio.formation import Formation
+from cagelearn.studio.objects import BadInput
+from cagelearn.studio.resources import Resources
+
+DEFAULT_SIZE = 48
+TRUTH_CHUNK = 64
+"""Placements labelled between two looks at whether the heatmap was superseded."""
+
+
+@dataclass
+class Heatmap:
+    """One heatmap: the grid's cell centres, the valid placements' flat indices ``idx`` (row 0
+    at the top) with the networks' ``p_cage`` and Q_cl, and the labeller's truth so far."""
+
+    id: int
+    size: int
+    xs: NDArray[np.float64]
+    ys: NDArray[np.float64]
+    idx: NDArray[np.int64]
+    p_cage: NDArray[np.float64]
+    q_net: NDArray[np.float64]
+    threshold: float
+    network_seconds: float
+    tools: list[Disks]
+    truth_order: NDArray[np.int64]
+    true_in_cage: dict[int, bool] = field(default_factory=dict)
+    truth_seconds: float | None = None
+    cancelled: threading.Event = field(default_factory=threading.Event)
+
+    def summary(self) -> dict[str, Any]:
+        """What the page draws first (JSON-ready)."""
+        return {"id": self.id, "size": self.size, "xs": self.xs.tolist(), "ys": self.ys.tolist(),
+                "idx": self.idx.tolist(), "p_cage": np.round(self.p_cage, 4).tolist(),
+                "q_cl": np.round(self.q_net, 3).tolist(), "threshold": self.threshold,
+                "network_seconds": self.network_seconds, "labelled": 0,
+                "total": int(self.idx.size)}
+
+    def truth(self) -> dict[str, Any]:
+        """The labeller's verdicts so far: flat indices in C_cage, how many are labelled."""
+        found = dict(self.true_in_cage)
+        return {"id": self.id, "labelled": len(found), "total": int(self.idx.size),
+                "in_cage": sorted(k for k, v in found.items() if v),
+                "done": len(found) == self.idx.size, "seconds": self.truth_seconds}
+
+
+def network_heatmap(resources: Resources, object_disks: Disks, formation: Formation,
+                    moved: int, size: int, heat_id: int) -> Heatmap:
+    """The networks' heatmap of moving tool ``moved`` of ``formation``; ``BadInput`` without
+    networks, for a bad tool index or grid size."""
+    pipes = resources.pipelines
+    if pipes is None:
+        raise BadInput("the heatmap needs the networks (the server runs without them)")
+    if not 0 <= moved < len(formation.kinds):
+        raise BadInput(f"tool {moved} is not in the formation of {len(formation.kinds)}")
+    if not 8 <= size <= 96:
+        raise BadInput(f"heatmap size must be 8 to 96 placements per side, got {size}")
+    start = time.perf_counter()
+    kinds = [resources.kind(k) for k in formation.kinds]
+    fixed = [k.disks(p) for j, (k, p) in enumerate(zip(kinds, formation.poses, strict=True))
+             if j != moved]
+    fixed_disks = np.concatenate(fixed) if fixed else np.zeros((0, 3))
+    grid = placement_grid(object_disks, fixed_disks, kinds[moved],
+                          float(formation.poses[moved, 2]), size)
+    idx = np.flatnonzero(grid.valid.reshape(-1))
+    pipe, every = pipes
+    tools = [grid.tools[k] for k in idx]
+    if tools:
+        p_cage, q_net = resources.run_network(every.evaluate_batch, object_disks, tools)
+    else:
+        p_cage = q_net = np.zeros(0)
+    seconds = time.perf_counter() - start
+    return Heatmap(heat_id, size, grid.xs, grid.ys, idx, p_cage, q_net, pipe.threshold, seconds,
+                   tools, np.argsort(-p_cage, kind="stable"))
+
+
+def label_truth(heat: Heatmap, labeller: ThreadedLabeller) -> None:
+    """Label ``heat``'s placements, the highest ``p_cage`` first, until done or cancelled."""
+    start = time.perf_counter()
+    order = heat.truth_order
+    for begin in range(0, order.size, TRUTH_CHUNK):
+        if heat.cancelled.is_set():
+            return
+        part = order[begin : begin + TRUTH_CHUNK]
+        labels = labeller.labels([heat.tools[int(i)] for i in part])
+        for i, lab in zip(part, labels, strict=True):
+            heat.true_in_cage[int(heat.idx[int(i)])] = bool(lab.in_cage)
+    heat.truth_seconds = time.perf_counter() - start

@@ -25,7 +25,12 @@ from benchmarks.planner import targets
 from cagelearn.acquisition.known import known_set
 from cagelearn.caging import label_batch
 from cagelearn.planning import TransferSource, plan_cages
-from cagelearn.planning.holding import DEFAULT_HOLD_TOP, DEFAULT_HOLD_TRIALS, HOLD_PARAMS
+from cagelearn.planning.holding import (
+    DEFAULT_HOLD_BUDGET,
+    DEFAULT_HOLD_TOP,
+    DEFAULT_HOLD_TRIALS,
+    HOLD_PARAMS,
+)
 from cagelearn.sampling import sample_configurations
 from cagelearn.simulation import hold_rate
 from cagelearn.tools import tool_disks_per_tool
@@ -105,7 +110,8 @@ def main(argv: list[str] | None = None) -> None:
         print(name, json.dumps({k: v for k, v in results[name].items() if k != "rows"}),
               flush=True)
     (args.out / "hold_rates.json").write_text(json.dumps(
-        {"hold": {"trials": args.hold_trials, "top": args.hold_top, "step": HOLD_PARAMS.step,
+        {"hold": {"trials": args.hold_trials, "top": args.hold_top,
+                  "budget": DEFAULT_HOLD_BUDGET, "step": HOLD_PARAMS.step,
                   "t_max": HOLD_PARAMS.t_max, "test": HOLD_PARAMS.escape_test},
          "sets": results}, indent=1))
     lines = ["| set | objects | top 1 verified | median top-1 hold rate | top 1 weak | median "

@@ -128,7 +128,8 @@ def _check_same(name: str, a: Path, b: Path) -> None:
                                   "the two holds a run of another config")
     mine = _comparable(json.loads((a / "metrics.json").read_text()))
     theirs = _comparable(json.loads((b / "metrics.json").read_text()))
-    differ = sorted(k for k in mine.keys() | theirs.keys() if mine.get(k) != theirs.get(k))
+    # only the numbers both copies have: newer code may add keys (e.g. more ECE figures)
+    differ = sorted(k for k in mine.keys() & theirs.keys() if mine[k] != theirs[k])
     if differ:
         raise ArchiveConflict(f"job {name}: {a} and {b} differ in {', '.join(differ)}: the same "
                               "config gave other numbers (check run/num_threads, the versions "

@@ -81,6 +81,7 @@ def test_a_job_whose_numbers_differ_from_its_archived_copy_is_refused(finished_s
     metrics = json.loads((archive / "1" / "metrics.json").read_text())
     metrics["test/mse"] += 0.01
     metrics["perf/train_samples_per_s"] = 1.0  # timings are not compared
+    metrics["test/figure_of_other_code"] = 0.5  # a key one copy lacks is not a difference
     (archive / "1" / "metrics.json").write_text(json.dumps(metrics))
     with pytest.raises(ArchiveConflict, match=r"job 1: .* differ in test/mse: the same config"):
         sync(finished_sweep, archive)

@@ -347,3 +347,19 @@ def test_the_default_top1_is_at_least_as_robust_as_quality_order(shipped):
     assert default.best.certificate.in_cage
     q = [p.certificate.q_cl for p in quality.proposals]
     assert q == sorted(q)  # quality keeps today's order
+
+
+def test_robust_proposals_keep_the_best_complete_cages_in_their_order():
+    from types import SimpleNamespace
+
+    from cagelearn.planning.planner import COMPLETE_SLOTS, _with_complete_cages
+
+    complete = {2, 7, 8, 9, 11}  # candidates whose certificate is a complete cage
+    search = SimpleNamespace(certificates={
+        i: SimpleNamespace(complete_cage=i in complete) for i in range(12)})
+    ranked = list(range(12))  # robust order
+    chosen = _with_complete_cages(search, ranked, 5)
+    # the first 5, with the last partial ones giving way to the best complete cages
+    assert chosen == [0, 1, 2, 7, 8] and COMPLETE_SLOTS == 3
+    assert _with_complete_cages(search, ranked, 12) == ranked  # all fit
+    assert _with_complete_cages(search, [7, 8, 9, 11, 2], 2) == [7, 8]  # only complete: kept

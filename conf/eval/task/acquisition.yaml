@@ -53,8 +53,9 @@ tool_kinds: null             # names among the dataset's kinds; null: all of the
 n_tools: [3, 4]
 time_limit_s: null           # optional wall-clock cap per object (the result says if it hit)
 hold_trials: 10              # query=PATH: shake the best hold_top proposals this many times each
-hold_top: 3                  # (Box2D, docs/physics.md): hold rate, re-ranked by it, weak flagged;
+hold_top: 10                 # (Box2D, docs/physics.md): hold rate, re-ranked by robust hold, weak flagged;
                              # 0 trials: no shaking
+hold_budget: 40              # trials of the whole race at most (null: no cap; docs/planning.md)
 # Table 2's intervals (docs/acquisition.md): percentile bootstrap over the novel queries,
 # seeded by [seed, BOOTSTRAP_STREAM]; paired differences of every two rows in `compare`.
 n_resamples: 2000

@@ -56,7 +56,12 @@ from cagelearn.evaluation.proposals import (
     write_plan,
 )
 from cagelearn.planning import PlanBudget, PlanResult, TransferSource, plan_cages
-from cagelearn.planning.holding import DEFAULT_HOLD_TOP, DEFAULT_HOLD_TRIALS, HOLD_PARAMS
+from cagelearn.planning.holding import (
+    DEFAULT_HOLD_BUDGET,
+    DEFAULT_HOLD_TOP,
+    DEFAULT_HOLD_TRIALS,
+    HOLD_PARAMS,
+)
 from cagelearn.planning.inputs import ObjectQuery, read_query
 from cagelearn.plotting.raster import write_png
 from cagelearn.sampling import MAX_TOOLS
@@ -202,6 +207,7 @@ class AcquisitionTask:
         time_limit_s: float | None = None,
         hold_trials: int = DEFAULT_HOLD_TRIALS,
         hold_top: int = DEFAULT_HOLD_TOP,
+        hold_budget: int | None = DEFAULT_HOLD_BUDGET,
         n_resamples: int = DEFAULT_RESAMPLES,
         confidence: float = CONFIDENCE,
         compare: Sequence[str] = ("cage_top1", "qcl_top1"),
@@ -251,7 +257,8 @@ class AcquisitionTask:
         self.tool_kinds = None if tool_kinds is None else list(tool_kinds)
         if not (isinstance(hold_trials, int) and hold_trials >= 0):
             raise ValueError(f"hold_trials must be an integer >= 0, got {hold_trials!r}")
-        self.hold = {"hold_trials": hold_trials, "hold_top": hold_top}
+        self.hold = {"hold_trials": hold_trials, "hold_top": hold_top,
+                     "hold_budget": hold_budget}
         if not (isinstance(n_resamples, int) and n_resamples >= 1):
             raise ValueError(f"n_resamples must be an integer >= 1, got {n_resamples!r}")
         if not 0 < confidence < 1:
@@ -285,9 +292,9 @@ class AcquisitionTask:
     def _plan(self, disks: np.ndarray, a_e: float, n_proposals: int, seed: int,
               source: TransferSource, kinds: Sequence[ToolKind], options: dict[str, Any],
               pipeline: CagePipeline | None = None, robust_top: int | None = None,
-              hold: dict[str, int] | None = None) -> PlanResult:
+              hold: dict[str, int | None] | None = None) -> PlanResult:
         """The planner's result for one object with this task's settings (``hold``: shake the
-        proposals, ``hold_trials`` and ``hold_top``)."""
+        proposals, ``hold_trials``, ``hold_top`` and ``hold_budget``)."""
         return plan_cages(disks, tool_kinds=kinds, n_proposals=n_proposals, budget=self.budget,
                           seed=seed, pipeline=pipeline, known=source, a_e=a_e,
                           labeller_options=options, robust_top=robust_top,

@@ -50,7 +50,13 @@ from cagelearn.planning.candidates import (
     valid_configurations,
 )
 from cagelearn.planning.formations import formations, object_centre
-from cagelearn.planning.holding import DEFAULT_HOLD_TOP, is_weak, weak_reason, with_hold_rates
+from cagelearn.planning.holding import (
+    DEFAULT_HOLD_BUDGET,
+    DEFAULT_HOLD_TOP,
+    is_weak,
+    weak_reason,
+    with_hold_rates,
+)
 from cagelearn.planning.labelling import SCREEN_CELLS_PER_RADIUS, ThreadedLabeller, passes_screen
 from cagelearn.planning.result import (
     Certificate,
@@ -84,6 +90,8 @@ RANKINGS = ("quality", "robust")
 N_UNVERIFIED_SHOWN = 5
 """Best screened candidates listed (as unverified) when no cage was verified."""
 
+COMPLETE_SLOTS: int = 3
+"""With robust ranking, the proposals keep up to this many complete cages (the most robust)."""
 STAGES = ("candidates", "screen", "verify", "refine", "robustness", "hold")
 """The stages ``plan_cages(on_stage=...)`` reports as each starts, in order (some may be
 skipped: ``hold`` without ``hold_trials``, the rest when a time limit or cap stops the search)."""
@@ -122,11 +130,12 @@ class PlanBudget:
             perturbed poses (those that pass the screen under the most poses are verified
             first).
         robust_verify: how many of those are verified (and, if cages, measured).
-        robust_rounds: with ``rank_by="robust"``, while no measured cage holds under every
-            pose, refinement rounds around the
-            ``refine_parents`` most robust cages that fail under some pose: their children
-            are screened, the ``refine_verify`` best verified, the cages among them measured
-            under the poses; it stops when a round does not improve the most robust.
+        robust_rounds: with ``rank_by="robust"``, while no measured cage is a complete cage
+            under every pose, refinement rounds around the ``refine_parents`` most robust
+            cages that fail under some pose or leave a gap (worst Q_cl > 0; a tighter cage
+            holds better when shaken): their children are screened, the ``refine_verify``
+            best verified, the cages among them measured under the poses; it stops when a
+            round does not improve the most robust (fraction, then worst Q_cl).
         max_label_calls: a hard cap on all labeller calls (screen, verify, robustness); None:
             no cap beyond the counts above.
     """
@@ -419,6 +428,11 @@ class _Search:
         """Some measured cage stays in C_cage under every perturbed pose."""
         return any(f.fraction_in_cage == 1.0 for f in self.figures.values())
 
+    def complete_everywhere(self) -> bool:
+        """Some measured cage is a complete cage (Q_cl 0) under every perturbed pose: nothing
+        is left to tighten."""
+        return any(_complete_everywhere(f) for f in self.figures.values())
+
     def robust_screen(self, indices: Sequence[int], n_verify: int, poses: NDArray[np.float64],
                       max_shift: float, max_turn: float) -> None:
         """Of ``indices``, those that passed the screen are coarse-labelled under ``poses``;
@@ -449,12 +463,12 @@ class _Search:
                       rng: np.random.Generator) -> None:
         """``budget.robust_rounds`` refinement rounds for robustness (see :class:`PlanBudget`)."""
         b, stats = self.budget, self.stats
-        while stats.robust_rounds < b.robust_rounds and not self.holds_everywhere():
+        while stats.robust_rounds < b.robust_rounds and not self.complete_everywhere():
             ranked = self.robust_order(list(self.figures))
             if not ranked:
                 return
             best_before = robust_key_of(self.figures[ranked[0]], self.certificates[ranked[0]])
-            parents = [i for i in ranked if self.figures[i].fraction_in_cage < 1.0]
+            parents = [i for i in ranked if not _complete_everywhere(self.figures[i])]
             if not parents:
                 return
             new = self.children(parents[: b.refine_parents], stats.robust_rounds + 1, rng)
@@ -492,6 +506,11 @@ class _Search:
                 return
 
 
+def _complete_everywhere(figure: Robustness) -> bool:
+    """A complete cage (Q_cl 0) under every perturbed pose of ``figure``."""
+    return figure.fraction_in_cage == 1.0 and figure.worst_q_cl == 0.0
+
+
 def plan_cages(
     object_disks: ArrayLike,
     *,
@@ -514,6 +533,7 @@ def plan_cages(
     time_limit_s: float | None = None,
     hold_trials: int = 0,
     hold_top: int = DEFAULT_HOLD_TOP,
+    hold_budget: int | None = DEFAULT_HOLD_BUDGET,
     on_stage: Callable[[str], None] | None = None,
 ) -> PlanResult:
     """Verified partial cages for the object ``object_disks`` (``(N, 3)``, workspace units, at
@@ -544,9 +564,11 @@ def plan_cages(
             object's centre); ``max_shift`` also separates proposals (module docstring).
         n_threads: labeller threads (default: the usable cores; results do not depend on it).
         time_limit_s: optional wall-clock cap (seconds); ``stats.stopped_by`` says if it hit.
-        hold_trials: shake each of the best ``hold_top`` proposals this many times
-            (:mod:`cagelearn.planning.holding`): each carries its hold rate, those shaken are
-            re-ranked by it, and a weak best cage is said in ``reason``; 0: no shaking.
+        hold_trials: shake each of the best ``hold_top`` proposals up to this many times, at
+            most ``hold_budget`` trials in all (None: no cap), in a race
+            (:func:`~cagelearn.planning.holding.with_hold_rates`): each shaken one carries
+            its hold rate, they are re-ranked by robust hold (robust fraction x hold rate),
+            and a weak best cage is said in ``reason``; 0: no shaking.
         on_stage: called with each stage's name (:data:`STAGES`) as it starts, from the
             calling thread (a progress display; it must not raise).
 
@@ -564,6 +586,8 @@ def plan_cages(
     if hold_trials:
         check_trials(hold_trials)
     _check_count("hold_top", hold_top, 1, what="")
+    if hold_budget is not None:
+        _check_count("hold_budget", hold_budget, 1, what="")
     options = dict(labeller_options or {})
     unknown = sorted(set(options) - {"cells_per_radius", "n_theta"})
     if unknown:
@@ -585,7 +609,8 @@ def plan_cages(
     if hold_trials and proposals:
         mark = search.elapsed()
         search.stage("hold")
-        proposals = with_hold_rates(obj, proposals, kinds, hold_trials, seed, hold_top)
+        proposals = with_hold_rates(obj, proposals, kinds, hold_trials, seed, hold_top,
+                                    max_trials=hold_budget)
         stats.seconds["hold"] = search.elapsed() - mark
     stats.seconds["total"] = search.elapsed()
     reason, unverified = (None, []) if proposals else (_no_cage_reason(search),
@@ -684,7 +709,8 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
         except _Stop as stop:
             search.stats.stopped_by = stop.reason
         measured = [i for i in search.caged() if i in search.figures]
-        chosen = search.distinct(search.robust_order(measured), max_shift)[:n_proposals]
+        chosen = _with_complete_cages(search, search.distinct(search.robust_order(measured),
+                                                              max_shift), n_proposals)
     else:
         chosen = ranked[:n_proposals]
         n_robust = len(chosen) if robust_top is None else min(len(chosen), robust_top)
@@ -702,6 +728,22 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
     if proposals and search.stats.seconds_to_top1 is None:
         search.stats.seconds_to_top1 = search.elapsed()
     return proposals
+
+
+def _with_complete_cages(search: _Search, ranked: Sequence[int], n: int) -> list[int]:
+    """The first ``n`` of ``ranked``, with its :data:`COMPLETE_SLOTS` best complete cages (by
+    the order of ``ranked``) kept among them in place of the last, in ``ranked``'s order: a
+    complete cage holds when shaken, so the hold race can reach it."""
+    complete = [i for i in ranked if search.certificates[i].complete_cage][:COMPLETE_SLOTS]
+    chosen = list(ranked[:n])
+    for i in (i for i in complete if i not in chosen):
+        others = [j for j in chosen if not search.certificates[j].complete_cage]
+        if not others:
+            break
+        chosen.remove(others[-1])
+        chosen.append(i)
+    order = {i: k for k, i in enumerate(ranked)}
+    return sorted(chosen, key=order.__getitem__)
 
 
 def _no_cage_reason(search: _Search) -> str:

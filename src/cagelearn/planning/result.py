@@ -177,7 +177,7 @@ class Proposal:
             "robustness": None if self.robustness is None else asdict(self.robustness),
             "network": None if self.network is None else asdict(self.network),
             "hold_rate": None if self.hold is None else self.hold.to_dict(),
-            "weak": self.hold is not None and self.hold.rate < WEAK_HOLD_RATE,
+            "weak": self.hold is not None and self.hold.upper < WEAK_HOLD_RATE,
         }
 
 

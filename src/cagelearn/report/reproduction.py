@@ -201,8 +201,10 @@ def escape_rows(results: dict[str, Any], command: str) -> list[Row]:
         by_test = row.get("by_test", {tests[0]: row})
         cells, verdicts = [], []
         for test in tests:
-            r, ci = by_test[test]["pearson_q_cl"], by_test[test]["pearson_q_cl_ci95"]
-            cells.append(f"{test}: r = {r:+.2f} [{ci[0]:+.2f}, {ci[1]:+.2f}]")
+            stats = by_test[test]
+            r, ci = stats["pearson_q_cl"], stats["pearson_q_cl_ci95"]
+            cells.append(f"{test}: r = {r:+.2f} [{ci[0]:+.2f}, {ci[1]:+.2f}]"
+                         + _controlled_text(stats))
             verdicts.append((f"{test} test", HOLDS if ci[1] < 0 else DOES_NOT_HOLD
                              if ci[0] > 0 else INCONCLUSIVE))
         rows.append(Row(f"{ESCAPE_CLAIM}: {name} (Fig. 17)",
@@ -212,6 +214,21 @@ def escape_rows(results: dict[str, Any], command: str) -> list[Row]:
                         verdict_of(verdicts) if "engine" in results else SUPERSEDED,
                         command, eval_compute(results)))
     return rows
+
+
+def _controlled_text(stats: dict[str, Any]) -> str:
+    """The partial r given the formation radius, and the hold rate's r with Q_cl, where the
+    results hold them (``task=escape`` since the Box2D physics)."""
+    text = ""
+    for label, key in (("given formation radius", "partial_q_cl_given_radius"),
+                       ("hold rate given formation radius", "hold_rate_partial_q_cl_given_radius")):
+        found = stats.get(key)
+        if found:
+            low, high = found["ci95"]
+            text += f"; {label}: partial r = {found['r']:+.2f} [{low:+.2f}, {high:+.2f}]"
+    if stats.get("mean_hold_rate") is not None:
+        text += f"; mean hold rate {stats['mean_hold_rate']:.2f}"
+    return text
 
 
 def acquisition_rows(results: dict[str, Any], command: str, label: str = "") -> list[Row]:

@@ -19,8 +19,10 @@ class HoldRate:
     """Shaking trials of one configuration under one escape test.
 
     Attributes:
-        rate: fraction of trials not escaped by ``t_max``.
+        rate: fraction of the trials run not escaped by ``t_max``.
         trials: trials run; held: of them, not escaped.
+        planned: trials asked for; fewer ran when the shaking stopped early (``give_up_at``),
+            once the rate could no longer exceed what was asked.
         mean_escape_s: mean escape time (s; ``t_max`` for a trial that held).
         deepest_relative_overlap: the deepest object-tool overlap of any trial, relative to the
             smaller radius of its pair (the simulation's error).
@@ -39,9 +41,15 @@ class HoldRate:
     t_max: float
     engine: str
     seed: int
+    planned: int
+
+    @property
+    def upper(self) -> float:
+        """The rate had every trial not run held (``rate`` when all ``planned`` ran)."""
+        return (self.held + self.planned - self.trials) / self.planned
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        return {**asdict(self), "upper": self.upper}
 
 
 def check_trials(trials: Any) -> int:
@@ -52,19 +60,28 @@ def check_trials(trials: Any) -> int:
 
 
 def hold_rate(object_disks: ArrayLike, tools: Sequence[ArrayLike], params: ShakeParams,
-              trials: int, seed: int) -> HoldRate:
+              trials: int, seed: int, give_up_at: float | None = None) -> HoldRate:
     """Shake ``tools`` (one ``(n_k, 3)`` disk array each) around the object (``(N, 3)`` disks)
     ``trials`` times under ``params.escape_test``, trial ``t`` drawing its steps from
-    ``default_rng([seed, t])``."""
+    ``default_rng([seed, t])``; with ``give_up_at``, stop as soon as the rate can no longer
+    exceed it (:attr:`HoldRate.upper` ``<= give_up_at``: the trials run are the first ones of
+    the full run, so what they measured is unchanged)."""
     n = check_trials(trials)
     test = params.escape_test
-    records = [shake_trial(object_disks, tools, params, np.random.default_rng([seed, t]),
-                           tests=(test,)) for t in range(n)]
+    records = []
+    held = 0
+    for t in range(n):
+        record = shake_trial(object_disks, tools, params, np.random.default_rng([seed, t]),
+                             tests=(test,))
+        records.append(record)
+        held += int(record.escape_s[test] >= params.t_max)
+        if give_up_at is not None and (held + n - t - 1) / n <= give_up_at:
+            break
     escape = np.array([r.escape_s[test] for r in records])
-    held = int(np.sum(escape >= params.t_max))
+    ran = len(records)
     return HoldRate(
-        rate=held / n, trials=n, held=held, mean_escape_s=float(escape.mean()),
+        rate=held / ran, trials=ran, held=held, mean_escape_s=float(escape.mean()),
         deepest_relative_overlap=float(max(r.deepest_relative for r in records)),
         unsound_trials=sum(not r.sound for r in records), escape_test=test,
-        step=params.step, t_max=params.t_max, engine=params.engine, seed=int(seed),
+        step=params.step, t_max=params.t_max, engine=params.engine, seed=int(seed), planned=n,
     )

@@ -406,7 +406,7 @@ async function start() {
   $("heatmap-button").onclick = heatmap;
   $("export-json").onclick = exportJson; $("export-png").onclick = exportPng;
   buttons(); draw();
-  S.readyMs = performance.now() - t0;
+  S.readyMs = performance.now() - t0; S.readyAt = performance.now();  // since navigation start
   document.body.dataset.ready = "1";
 }
 start().catch((e) => say("the studio could not start: " + e.message));

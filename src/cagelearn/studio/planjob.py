@@ -2,7 +2,8 @@
 
 The settings are the CLI's (``python eval.py task=acquisition query=...``): the dataset's tool
 kinds and verifying resolution, the training split's cages transferred by Hamming distance, 10
-proposals, robust ranking, hold rates for the best 3; the page sets the budget.
+proposals, robust ranking, hold rates with :mod:`cagelearn.planning.holding`'s defaults (as the
+CLI's); the page sets the budget, the hold trials, a time limit and the seed.
 """
 
 from __future__ import annotations
@@ -14,13 +15,17 @@ from typing import Any
 
 from cagelearn.evaluation.proposals import plan_document
 from cagelearn.planning import PlanBudget, plan_cages
-from cagelearn.planning.holding import DEFAULT_HOLD_TOP, HOLD_PARAMS
+from cagelearn.planning.holding import (
+    DEFAULT_HOLD_BUDGET,
+    DEFAULT_HOLD_TOP,
+    DEFAULT_HOLD_TRIALS,
+    HOLD_PARAMS,
+)
 from cagelearn.planning.inputs import ObjectQuery
 from cagelearn.studio.objects import BadInput
 from cagelearn.studio.resources import TRANSFER_METRIC, Resources
 
 N_PROPOSALS = 10
-DEFAULT_HOLD_TRIALS = 10
 
 
 @dataclass(frozen=True)
@@ -88,7 +93,7 @@ def cli_settings(settings: PlanSettings) -> dict[str, Any]:
     """``proposals.json``'s ``settings``, with the query CLI's keys."""
     return {"screen": "coarse", "rank_by": "robust", "robustness_poses": 8, "n_tools": [3, 4],
             "time_limit_s": settings.time_limit_s, "hold_trials": settings.hold_trials,
-            "hold_top": DEFAULT_HOLD_TOP,
+            "hold_top": DEFAULT_HOLD_TOP, "hold_budget": DEFAULT_HOLD_BUDGET,
             "hold_strength": {"step": HOLD_PARAMS.step, "t_max_s": HOLD_PARAMS.t_max,
                               "escape_test": HOLD_PARAMS.escape_test,
                               "engine": HOLD_PARAMS.engine},
@@ -106,6 +111,7 @@ def run_plan(job: PlanJob, resources: Resources, query: ObjectQuery) -> None:
                             known=resources.transfer if transfer else None,
                             a_e=query.a_e, labeller_options=resources.labeller_options,
                             time_limit_s=s.time_limit_s, hold_trials=s.hold_trials,
+                            hold_top=DEFAULT_HOLD_TOP, hold_budget=DEFAULT_HOLD_BUDGET,
                             on_stage=job.on_stage)
         job.document = plan_document(query, result, cli_settings(s))
         job.state = "done"

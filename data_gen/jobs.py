@@ -88,7 +88,7 @@ def run_job(job: ObjectJob) -> int:
         gamma=p.gamma,
     )
     kinds = p.tool_kinds
-    tools = [configs.tool_disks(i, kinds) for i in range(len(configs))]
+    tools = configs.all_tool_disks(kinds)
     options = dict(p.labeller_options)
     if p.method == "rrt":
         options.setdefault("seed", p.seed * 1_000_003 + job.index)

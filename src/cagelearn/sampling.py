@@ -91,6 +91,19 @@ class Configurations:
         """All tool disks of configuration ``i``, ``(M, 3)`` float64, from the float32 poses."""
         return tools_to_disks(kinds, self.kind_ids[i], self.poses[i].astype(np.float64))
 
+    def all_tool_disks(self, kinds: Sequence[ToolKind]) -> list[Disks]:
+        """:meth:`tool_disks` of every configuration (the same floats), made in one pass."""
+        table = _ToolTable(kinds)
+        ids = self.kind_ids.astype(np.intp)
+        pose = self.poses.astype(np.float64)
+        off = table.offsets[np.maximum(ids, 0)]  # (n, MAX_TOOLS, D); same arithmetic as ToolKind
+        x = pose[..., 0, None] + np.cos(pose[..., 2])[..., None] * off
+        y = pose[..., 1, None] + np.sin(pose[..., 2])[..., None] * off
+        r = np.broadcast_to(table.radius[np.maximum(ids, 0)][..., None], off.shape)
+        valid = (ids[..., None] >= 0) & (np.arange(table.max_disks) < table.n_disks[ids][..., None])
+        flat = np.column_stack([x[valid], y[valid], r[valid]])
+        return np.split(flat, np.cumsum(valid.sum(axis=(1, 2)))[:-1])
+
     def subset(self, idx: int | slice | ArrayLike) -> Configurations:
         """The configurations selected by ``idx`` (integer indices, a boolean mask or a slice)."""
         if not isinstance(idx, slice):

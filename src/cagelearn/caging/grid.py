@@ -29,11 +29,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
+from cagelearn.caging.flood import widest_escape, widest_escape_batch
+from cagelearn.caging.grid_kernels import KEY_MASK
+from cagelearn.caging.grid_reference import reference_widest_escape
 from cagelearn.caging.labels import CageLabel, collision_label, decide_in_cage
 from cagelearn.geometry import Disks, as_disks, clearance
 
@@ -47,10 +49,7 @@ MAX_GROUP_SIZE: int = 8
 """Object disks per bounding circle in the clearance evaluation's pruning."""
 
 _METHOD = "grid"
-_KEY_BITS = 20  # bits per node index field: i and j in [-2^19, 2^19), k < 2^20
-_KEY_OFFSET = 1 << (_KEY_BITS - 1)
-_KEY_MASK = (1 << _KEY_BITS) - 1
-_EMPTY = -1
+_KEY_MASK = KEY_MASK
 
 
 @dataclass(frozen=True)
@@ -121,6 +120,7 @@ class GridObject:
         self._object_disks = obj
         self.centre, rho_c, rho_obj = _object_frame(obj)
         self.circumradius = rho_obj
+        self._rho_c = rho_c
         self.resolution = _resolution(rho_c, rho_obj, cells_per_radius, n_theta, step)
         local = obj.copy()
         local[:, :2] -= self.centre
@@ -157,32 +157,91 @@ class GridObject:
             dir_x, dir_y,
         )  # fmt: skip
 
-    def flood(self, tool_disks: Disks, eps_col: float) -> FloodResult:
-        """Grid bottleneck among tools ``(M, 3)``; node values are capped at ``eps_col`` (> 0)."""
+    def flood(self, tool_disks: Disks, eps_col: float, reference: bool = False) -> FloodResult:
+        """Grid bottleneck among tools ``(M, 3)``; node values are capped at ``eps_col`` (> 0).
+
+        ``reference=True`` runs the original kernel (:mod:`cagelearn.caging.grid_reference`);
+        the default fast kernel returns the same ``q_cl`` and ``complete_cage`` bit for bit
+        (``n_popped`` and ``n_evaluated`` count its own, smaller, work).
+        """
         tools = np.array(tool_disks, dtype=np.float64, order="C")
         tools[:, :2] -= self.centre
-        q, complete, n_popped, n_eval = _widest_escape(
-            *self._kernel_object, tools, self.resolution.step, float(eps_col)
-        )
+        if reference:
+            out = reference_widest_escape(
+                *self._kernel_object, tools, self.resolution.step, float(eps_col)
+            )
+        else:
+            rot_x, rot_y, radii, gx, gy, gr, starts, rho_obj, support, dx, dy = self._kernel_object
+            out = widest_escape(rot_x, rot_y, radii, gx, gy, gr, starts, rho_obj, self._rho_c,
+                                support, dx, dy, tools, self.resolution.step, float(eps_col))
+        q, complete, n_popped, n_eval = out
         return FloodResult(float(q), bool(complete), int(n_popped), int(n_eval))
 
-    def label(self, tool_disks: ArrayLike) -> CageLabel:
+    def label(self, tool_disks: ArrayLike, reference: bool = False) -> CageLabel:
         """Label the object at its identity pose among ``tool_disks`` (``(M, 3)``)."""
         tools = as_disks(tool_disks, "tool_disks")
-        tol = self.resolution.tolerance
         eps_col = clearance(self._object_disks, tools)
         if eps_col <= 0:
-            return collision_label(eps_col, _METHOD, tol)
-        result = self.flood(tools, eps_col)
+            return collision_label(eps_col, _METHOD, self.resolution.tolerance)
+        result = self.flood(tools, eps_col, reference=reference)
+        return self._label(result.q_cl, eps_col, result.complete_cage)
+
+    def labels(self, tool_disks: Sequence[ArrayLike], reference: bool = False) -> list[CageLabel]:
+        """:meth:`label` of each tool set ``(M_k, 3)``, in one kernel call (the same labels)."""
+        if reference or not tool_disks:
+            return [self.label(t, reference=reference) for t in tool_disks]
+        tools = [as_disks(t, f"tool_disks[{c}]") for c, t in enumerate(tool_disks)]
+        eps = batch_clearance(self._object_disks, tools)
+        free = np.flatnonzero(eps > 0)
+        flat = np.concatenate([tools[c] for c in free]) if free.size else np.zeros((0, 3))
+        flat[:, :2] -= self.centre
+        starts = np.zeros(free.size + 1, dtype=np.int64)
+        starts[1:] = np.cumsum([tools[c].shape[0] for c in free])
+        rot_x, rot_y, radii, gx, gy, gr, gstarts, rho_obj, support, dx, dy = self._kernel_object
+        q, complete, _, _ = widest_escape_batch(
+            rot_x, rot_y, radii, gx, gy, gr, gstarts, rho_obj, self._rho_c, support, dx, dy,
+            np.ascontiguousarray(flat), starts, eps[free], self.resolution.step,
+        )  # fmt: skip
+        out = [collision_label(float(e), _METHOD, self.resolution.tolerance) for e in eps]
+        for c, qc, cc in zip(free, q, complete, strict=True):
+            out[c] = self._label(float(qc), float(eps[c]), bool(cc))
+        return out
+
+    def _label(self, q_cl: float, eps_col: float, complete_cage: bool) -> CageLabel:
+        """The label of a collision-free configuration from its flood."""
+        tol = self.resolution.tolerance
         return CageLabel(
-            q_cl=result.q_cl,
+            q_cl=q_cl,
             eps_col=eps_col,
-            in_cage=decide_in_cage(result.q_cl, eps_col, tol),
+            in_cage=decide_in_cage(q_cl, eps_col, tol),
             collision=False,
-            complete_cage=result.complete_cage,
+            complete_cage=complete_cage,
             method=_METHOD,
             tolerance=tol,
         )
+
+
+def batch_clearance(object_disks: Disks, tool_disks: Sequence[Disks], chunk: int = 256,
+                    ) -> NDArray[np.float64]:
+    """:func:`cagelearn.geometry.clearance` of the object and each tool set, shape ``(n,)``.
+
+    The same floats as one call per tool set: the sets are padded to a common size by repeating
+    their first disk (which leaves each minimum unchanged) and evaluated ``chunk`` at a time.
+    """
+    out = np.empty(len(tool_disks))
+    a = object_disks
+    for lo in range(0, len(tool_disks), chunk):
+        part = tool_disks[lo : lo + chunk]
+        width = max(t.shape[0] for t in part)
+        b = np.empty((len(part), width, 3))
+        for c, t in enumerate(part):
+            b[c, : t.shape[0]] = t
+            b[c, t.shape[0] :] = t[0]
+        d = np.hypot(a[None, :, None, 0] - b[:, None, :, 0], a[None, :, None, 1] - b[:, None, :, 1])
+        out[lo : lo + len(part)] = np.min(
+            d - a[None, :, None, 2] - b[:, None, :, 2], axis=(1, 2)
+        )
+    return out
 
 
 def label_grid_batch(
@@ -191,15 +250,17 @@ def label_grid_batch(
     cells_per_radius: float = DEFAULT_CELLS_PER_RADIUS,
     n_theta: int | None = None,
     step: float | None = None,
+    reference: bool = False,
 ) -> list[CageLabel]:
     """Grid labels of one object (``(N, 3)`` at its identity pose) among each tool set.
 
     ``tool_disks`` holds one ``(M_k, 3)`` array per configuration. The object's preparation
     (rotations, pruning groups) is shared by all of them; see :func:`grid_resolution` for the
     options. Every label's ``tolerance`` is the grid's error bound on ``q_cl``.
+    ``reference=True`` labels with the original flood kernel (the same labels, slower).
     """
     grid_object = GridObject(object_disks, cells_per_radius, n_theta, step)
-    return [grid_object.label(t) for t in tool_disks]
+    return grid_object.labels(tool_disks, reference=reference)
 
 
 def _resolution(
@@ -273,251 +334,3 @@ def _group_disks(centres: NDArray[np.float64], max_size: int) -> tuple[NDArray, 
     order = np.concatenate(groups)
     starts = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
     return order, starts
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _column_key(i: int, j: int) -> int:
-    return ((i + _KEY_OFFSET) << _KEY_BITS) | (j + _KEY_OFFSET)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _node_key(i: int, j: int, k: int) -> int:
-    return (_column_key(i, j) << _KEY_BITS) | k
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _hash(key: int, mask: int) -> int:
-    """Fibonacci hashing (multiplier 0x9E3779B97F4A7C15 as int64, wrapping): bits 32.. of key*C."""
-    return ((key * np.int64(-7046029254386353131)) >> 32) & mask
-
-
-@numba.njit(cache=True, nogil=True)
-def _column_slot(col_keys, column, mask) -> int:
-    """Slot of ``column`` (an ``(i, j)`` key) in the open-addressing table, or its empty slot."""
-    slot = _hash(column, mask)
-    while col_keys[slot] != column and col_keys[slot] != _EMPTY:
-        slot = (slot + 1) & mask
-    return slot
-
-
-@numba.njit(cache=True, nogil=True)
-def _column_row(col_keys, col_rows, column, n_columns):
-    """Row of the theta bitset of ``column``, adding it as row ``n_columns`` if new.
-
-    Returns ``(row, n_columns)``; the caller keeps the table at most half full.
-    """
-    slot = _column_slot(col_keys, column, col_keys.shape[0] - 1)
-    if col_keys[slot] == _EMPTY:
-        col_keys[slot] = column
-        col_rows[slot] = n_columns
-        n_columns += 1
-    return col_rows[slot], n_columns
-
-
-@numba.njit(cache=True, nogil=True)
-def _grow_columns(col_keys, col_rows):
-    """The same column table in twice the capacity."""
-    keys = np.full(2 * col_keys.shape[0], _EMPTY, dtype=np.int64)
-    rows = np.empty(2 * col_keys.shape[0], dtype=np.int64)
-    for slot in range(col_keys.shape[0]):
-        if col_keys[slot] != _EMPTY:
-            new = _column_slot(keys, col_keys[slot], keys.shape[0] - 1)
-            keys[new], rows[new] = col_keys[slot], col_rows[slot]
-    return keys, rows
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _above(pa, sa, pb, sb) -> bool:
-    """Heap order: by value, ties broken by escape score."""
-    return pa > pb or (pa == pb and sa > sb)
-
-
-@numba.njit(cache=True, nogil=True)
-def _heap_push(val, score, key, pair, n, v, s, kk, pp) -> None:
-    i = n
-    while i > 0:
-        parent = (i - 1) >> 1
-        if not _above(v, s, val[parent], score[parent]):
-            break
-        val[i], score[i], key[i], pair[i] = val[parent], score[parent], key[parent], pair[parent]
-        i = parent
-    val[i], score[i], key[i], pair[i] = v, s, kk, pp
-
-
-@numba.njit(cache=True, nogil=True)
-def _heap_pop_root(val, score, key, pair, n) -> None:
-    """Remove the root of a heap of ``n`` entries (the caller reads it first)."""
-    n -= 1
-    v, s, kk, pp = val[n], score[n], key[n], pair[n]
-    i = 0
-    while True:
-        child = 2 * i + 1
-        if child >= n:
-            break
-        if child + 1 < n and _above(val[child + 1], score[child + 1], val[child], score[child]):
-            child += 1
-        if not _above(val[child], score[child], v, s):
-            break
-        val[i], score[i], key[i], pair[i] = val[child], score[child], key[child], pair[child]
-        i = child
-    val[i], score[i], key[i], pair[i] = v, s, kk, pp
-
-
-@numba.njit(cache=True, nogil=True)
-def _grow(a):
-    out = np.empty(2 * a.shape[0], dtype=a.dtype)
-    out[: a.shape[0]] = a
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def _clearance_at(tx, ty, k, rot_x, rot_y, radii, gx, gy, gr, gstarts, rho_obj, tools, cap, hint):
-    """Exact clearance of the object at node ``(tx, ty, k)``, or ``cap`` if it is ``>= cap``.
-
-    Returns ``(value, pair)`` with ``pair = i * M + j`` the closest object/tool disk pair (-1 when
-    the value is the cap). ``hint`` is a pair tried first to tighten the pruning bound. Stops early
-    at values ``<= 0`` (collision).
-    """
-    n_tools = tools.shape[0]
-    best = cap
-    best_pair = -1
-    if hint >= 0:
-        i, j = hint // n_tools, hint % n_tools
-        d = math.hypot(tx + rot_x[k, i] - tools[j, 0], ty + rot_y[k, i] - tools[j, 1])
-        d -= radii[i] + tools[j, 2]
-        if d < best:
-            best, best_pair = d, hint
-            if best <= 0:
-                return best, best_pair
-    for j in range(n_tools):
-        qx, qy, qr = tools[j, 0] - tx, tools[j, 1] - ty, tools[j, 2]
-        reach = best + qr + rho_obj
-        if qx * qx + qy * qy >= reach * reach:
-            continue
-        for g in range(gr.shape[0]):
-            dx, dy = qx - gx[k, g], qy - gy[k, g]
-            reach = best + qr + gr[g]
-            if dx * dx + dy * dy >= reach * reach:
-                continue
-            for i in range(gstarts[g], gstarts[g + 1]):
-                dx, dy = qx - rot_x[k, i], qy - rot_y[k, i]
-                reach = best + qr + radii[i]
-                d2 = dx * dx + dy * dy
-                if d2 < reach * reach:
-                    best = math.sqrt(d2) - qr - radii[i]
-                    best_pair = i * n_tools + j
-                    if best <= 0:
-                        return best, best_pair
-    return best, best_pair
-
-
-@numba.njit(cache=True, nogil=True)
-def _escape_score(tx, ty, k, support, dir_x, dir_y, tool_support):
-    """Largest gap, over the escape directions, between the object and all tools behind it."""
-    score = -np.inf
-    for u in range(dir_x.shape[0]):
-        s = tx * dir_x[u] + ty * dir_y[u] + support[k, u] - tool_support[u]
-        score = max(score, s)
-    return score
-
-
-@numba.njit(cache=True, nogil=True)
-def _widest_escape(
-    rot_x, rot_y, radii, gx, gy, gr, gstarts, rho_obj, support, dir_x, dir_y, tools, step, cap
-):
-    """Prim-order widest-path flood from node (0, 0, 0); see the module docstring.
-
-    Returns ``(q_cl, complete_cage, n_popped, n_evaluated)``.
-    """
-    n_theta = rot_x.shape[0]
-    n_dir = dir_x.shape[0]
-    tool_support = np.empty(n_dir)
-    for u in range(n_dir):
-        tool_support[u] = np.max(tools[:, 0] * dir_x[u] + tools[:, 1] * dir_y[u] + tools[:, 2])
-
-    # visited nodes: a theta bitset (n_words int64) per (i, j) column, columns found by hashing
-    n_words = (n_theta + 63) // 64
-    col_keys = np.full(1 << 10, _EMPTY, dtype=np.int64)
-    col_rows = np.empty(1 << 10, dtype=np.int64)
-    bits = np.zeros((1 << 9, n_words), dtype=np.int64)
-    val = np.empty(1 << 12)
-    score = np.empty(1 << 12)
-    key = np.empty(1 << 12, dtype=np.int64)
-    pair = np.empty(1 << 12, dtype=np.int64)
-
-    v0, p0 = _clearance_at(
-        0.0, 0.0, 0, rot_x, rot_y, radii, gx, gy, gr, gstarts, rho_obj, tools, cap, -1
-    )
-    n_eval = 1
-    row0, n_columns = _column_row(col_keys, col_rows, _column_key(0, 0), 0)
-    bits[row0, 0] = 1
-    n_heap = 0
-    if v0 > 0:
-        _heap_push(val, score, key, pair, 0, v0, 0.0, _node_key(0, 0, 0), p0)
-        n_heap = 1
-    bottleneck = np.inf
-    n_pop = 0
-    while n_heap > 0:
-        v, node, hint = val[0], key[0], pair[0]
-        _heap_pop_root(val, score, key, pair, n_heap)
-        n_heap -= 1
-        n_pop += 1
-        bottleneck = min(bottleneck, v)
-        i = ((node >> (2 * _KEY_BITS)) & _KEY_MASK) - _KEY_OFFSET
-        j = ((node >> _KEY_BITS) & _KEY_MASK) - _KEY_OFFSET
-        k = node & _KEY_MASK
-        tx, ty = i * step, j * step
-        if _escape_score(tx, ty, k, support, dir_x, dir_y, tool_support) >= bottleneck:
-            return bottleneck, False, n_pop, n_eval
-        if abs(i) + 1 >= _KEY_OFFSET or abs(j) + 1 >= _KEY_OFFSET:
-            raise ValueError("grid flood left the indexable range: step too small for the scene")
-        if 2 * (n_columns + 9) > col_keys.shape[0]:
-            col_keys, col_rows = _grow_columns(col_keys, col_rows)
-        if n_columns + 9 > bits.shape[0]:
-            grown = np.zeros((2 * bits.shape[0], n_words), dtype=np.int64)
-            grown[: bits.shape[0]] = bits
-            bits = grown
-        for di in range(-1, 2):
-            for dj in range(-1, 2):
-                row, n_columns = _column_row(
-                    col_keys, col_rows, _column_key(i + di, j + dj), n_columns
-                )
-                for dk in range(-1, 2):
-                    kn = k + dk
-                    if kn < 0:
-                        kn = n_theta - 1
-                    elif kn == n_theta:
-                        kn = 0
-                    flag = np.int64(1) << (kn & 63)
-                    if bits[row, kn >> 6] & flag:
-                        continue  # seen before (or the popped node itself)
-                    bits[row, kn >> 6] |= flag
-                    nkey = _node_key(i + di, j + dj, kn)
-                    txn, tyn = (i + di) * step, (j + dj) * step
-                    vn, pn = _clearance_at(
-                        txn,
-                        tyn,
-                        kn,
-                        rot_x,
-                        rot_y,
-                        radii,
-                        gx,
-                        gy,
-                        gr,
-                        gstarts,
-                        rho_obj,
-                        tools,
-                        cap,
-                        hint,
-                    )
-                    n_eval += 1
-                    if vn <= 0:
-                        continue
-                    sn = 0.0
-                    if vn >= cap:
-                        sn = _escape_score(txn, tyn, kn, support, dir_x, dir_y, tool_support)
-                    if n_heap == val.shape[0]:
-                        val, score, key, pair = _grow(val), _grow(score), _grow(key), _grow(pair)
-                    _heap_push(val, score, key, pair, n_heap, vn, sn, nkey, pn)
-                    n_heap += 1
-    return 0.0, True, n_pop, n_eval

@@ -115,8 +115,10 @@ def test_a_bad_upload_shows_a_message_in_the_page(page, tmp_path):
     empty = tmp_path / "nothing.png"
     empty.write_bytes(b"")
     page.set_input_files("#file-input", str(empty))
-    page.wait_for_selector("#message:not([hidden])")
-    assert "nothing.png" in text(page, "#message") and "empty" in text(page, "#message")
+    page.wait_for_selector("#message:not([hidden])")  # first "reading ...", then the error
+    page.wait_for_function("document.querySelector('#message').textContent.includes('empty')",
+                           timeout=30_000)
+    assert "nothing.png" in text(page, "#message")
     page.select_option("#named-select", "hook")
     page.click("#load-picked")
     page.wait_for_function("window.studio.object.name === 'named:hook'")

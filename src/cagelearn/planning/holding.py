@@ -64,9 +64,10 @@ def with_hold_rates(object_disks: Disks, proposals: Sequence[Proposal],
     A race, in the order most likely to hold first (complete cages, then the most robust, then
     the lowest Q_cl): the first is shaken in full; a later one is not shaken when even holding
     every trial could not beat the best so far, and stops once it can no longer beat it
-    (``hold_rate(give_up_at=...)``), so the winner and its figure are those of shaking every one
-    in full. ``max_trials`` caps the trials of the whole race (the first is always shaken in
-    full); those left unshaken keep ``hold=None``.
+    (``hold_rate(give_up_at=...)``), so, without a cap, the winner and its figure are those of
+    shaking every one in full. ``max_trials`` caps the trials of the whole race (the first is
+    always shaken in full; with the cap, a later proposal may go unshaken and keep
+    ``hold=None``).
     """
     top_ones = list(proposals[:top])
     race = sorted(range(len(top_ones)), key=lambda i: (not top_ones[i].certificate.complete_cage,

@@ -29,6 +29,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
@@ -225,22 +226,30 @@ def batch_clearance(object_disks: Disks, tool_disks: Sequence[Disks], chunk: int
                     ) -> NDArray[np.float64]:
     """:func:`cagelearn.geometry.clearance` of the object and each tool set, shape ``(n,)``.
 
-    The same floats as one call per tool set: the sets are padded to a common size by repeating
-    their first disk (which leaves each minimum unchanged) and evaluated ``chunk`` at a time.
+    The same floats as one call per tool set (the same ``hypot(dx, dy) - r_i - r_j`` of every
+    pair, then the minimum), in one compiled pass over the concatenated sets, ``chunk`` sets
+    at a time (bounding the temporary concatenation).
     """
     out = np.empty(len(tool_disks))
-    a = object_disks
     for lo in range(0, len(tool_disks), chunk):
         part = tool_disks[lo : lo + chunk]
-        width = max(t.shape[0] for t in part)
-        b = np.empty((len(part), width, 3))
-        for c, t in enumerate(part):
-            b[c, : t.shape[0]] = t
-            b[c, t.shape[0] :] = t[0]
-        d = np.hypot(a[None, :, None, 0] - b[:, None, :, 0], a[None, :, None, 1] - b[:, None, :, 1])
-        out[lo : lo + len(part)] = np.min(
-            d - a[None, :, None, 2] - b[:, None, :, 2], axis=(1, 2)
-        )
+        starts = np.zeros(len(part) + 1, dtype=np.int64)
+        starts[1:] = np.cumsum([t.shape[0] for t in part])
+        out[lo : lo + len(part)] = _pair_minima(object_disks, np.concatenate(part), starts)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _pair_minima(a: NDArray, b: NDArray, starts: NDArray) -> NDArray:
+    """``min_ij (hypot(a_i - b_j) - r_i - r_j)`` over ``b[starts[c]:starts[c+1]]`` per set ``c``."""
+    out = np.empty(starts.shape[0] - 1)
+    for c in range(out.shape[0]):
+        best = np.inf
+        for j in range(starts[c], starts[c + 1]):
+            for i in range(a.shape[0]):
+                d = math.hypot(a[i, 0] - b[j, 0], a[i, 1] - b[j, 1]) - a[i, 2] - b[j, 2]
+                best = min(best, d)
+        out[c] = best
     return out
 
 

@@ -41,7 +41,7 @@ def params_from_config(cfg: DictConfig) -> GenerationParams:
 
 @hydra.main(version_base="1.3", config_path="../conf/data_gen", config_name="config")
 def main(cfg: DictConfig) -> None:
-    from data_gen.runner import check_or_record_params, generate
+    from data_gen.runner import DiskSpaceError, check_or_record_params, generate
 
     try:
         params = params_from_config(cfg)
@@ -50,7 +50,11 @@ def main(cfg: DictConfig) -> None:
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
-    manifest = generate(params)
+    try:
+        manifest = generate(params)
+    except DiskSpaceError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
     n = sum(s.n_rows for s in manifest.shards)
     print(f"dataset {manifest.name}: {n} configurations in {len(manifest.shards)} shard(s) "
           f"at {params.out_dir}")

@@ -26,6 +26,13 @@ from data_gen.jobs import PARTS_DIR, ObjectJob, job_is_done, read_job
 from data_gen.params import GenerationParams
 
 PARAMS_FILE = "params.json"
+
+BYTES_PER_CONFIG: int = 64
+"""Disk use of one labelled configuration in a part or a merged shard, rounded up (the cpu
+preset's 1.5 M configurations take 68 MB merged, 45 B each)."""
+
+DISK_MARGIN: int = 256 * 2**20
+"""Free space kept beyond the estimate (bytes)."""
 _SPLIT_STREAM = 0x5B117  # a fixed stream id: the split is independent of the sampling streams
 
 
@@ -102,10 +109,29 @@ def generate(params: GenerationParams, progress: ProgressFn | None = None) -> Ma
     pending = [j for j in jobs if not job_is_done(j)]
     total = params.n_objects * params.configs_per_object
     already = (len(jobs) - len(pending)) * params.configs_per_object
+    check_disk_space(params, total - already, total)
     finished = run_jobs(pending, params)
     for _ in (progress or _tqdm_progress)(finished, total, already):
         pass
     return merge(params, jobs)
+
+
+class DiskSpaceError(OSError):
+    """Too little free space for the generation asked for."""
+
+
+def check_disk_space(params: GenerationParams, pending_configs: int, total_configs: int) -> None:
+    """Refuse to start when ``params.out_dir``'s disk cannot hold the parts still to write and the
+    merged shards (both exist at once while merging), plus :data:`DISK_MARGIN`."""
+    needed = (pending_configs + total_configs) * BYTES_PER_CONFIG + DISK_MARGIN
+    free = shutil.disk_usage(params.out_dir).free
+    if free < needed:
+        raise DiskSpaceError(
+            f"not enough disk space at out_dir={str(params.out_dir)!r}: {params.name} needs about "
+            f"{needed / 2**30:.2f} GiB ({pending_configs:,} configurations still to label, "
+            f"{total_configs:,} to merge) but {free / 2**30:.2f} GiB are free; free some space "
+            f"or choose another out_dir"
+        )
 
 
 def _tqdm_progress(sizes: Iterable[int], total: int, already: int) -> Iterable[int]:

@@ -129,3 +129,22 @@ def test_ray_backend_on_a_local_instance_matches_the_pool(tmp_path: Path) -> Non
     run_cli(*args, "workers=1", f"out_dir={tmp_path / 'pool'}")
     run_cli(*args, "backend=ray", "workers=2", f"out_dir={tmp_path / 'ray'}")
     assert tree_digest(tmp_path / "pool") == tree_digest(tmp_path / "ray")
+
+
+def test_too_little_disk_space_is_refused_before_any_labelling(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import shutil
+    from collections import namedtuple
+
+    from data_gen import runner
+    from data_gen.params import GenerationParams
+
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10 * 2**30, 10 * 2**30, 2**20))
+    params = GenerationParams(name="pc_general", mode="general", n_objects=3811,
+                              configs_per_object=5000, seed=0, out_dir=tmp_path / "big")
+    needle = r"needs about 2\.5\d GiB .* 0\.00 GiB are free"
+    with pytest.raises(runner.DiskSpaceError, match=needle):
+        runner.generate(params)
+    assert not (tmp_path / "big" / "parts").exists()

@@ -160,7 +160,8 @@ def test_time_limit_and_label_cap_stop_and_say_so(shipped):
 
 
 @pytest.mark.parametrize(("field", "value"), [("n_samples", -1), ("n_verify", 0),
-                                               ("refine_shift", 0.0), ("max_label_calls", 1.5)])
+                                               ("refine_shift", 0.0), ("max_label_calls", 1.5),
+                                               ("finer_grids", (1.5, 1.0))])
 def test_bad_budget_is_named(field, value):
     with pytest.raises(ValueError, match=field):
         PlanBudget(**{field: value})
@@ -363,3 +364,20 @@ def test_robust_proposals_keep_the_best_complete_cages_in_their_order():
     assert chosen == [0, 1, 2, 7, 8] and COMPLETE_SLOTS == 3
     assert _with_complete_cages(search, ranked, 12) == ranked  # all fit
     assert _with_complete_cages(search, [7, 8, 9, 11, 2], 2) == [7, 8]  # only complete: kept
+
+
+def test_a_finer_grid_proves_a_thin_near_miss_caged_and_label_rechecks_it():
+    """The comb's near misses fall short of C_cage by less than the default grid's error bound;
+    without finer grids the plan ends with none, with them a finer grid proves a cage."""
+    comb = read_query(Path("data/thin_parts/comb.json"), keep_units=True)
+    without = plan_cages(comb.disks, a_e=comb.a_e, seed=0, robustness_poses=0,
+                         budget=PlanBudget(finer_grids=()))
+    assert without.best is None and without.stats.finer_grids == 0
+    found = plan_cages(comb.disks, a_e=comb.a_e, seed=0, robustness_poses=0)
+    best = found.best
+    assert best is not None and found.stats.finer_grids >= 1, found.reason
+    cert = best.certificate
+    assert cert.cells_per_radius == 48.0 == found.resolution["cells_per_radius"]
+    again = label(comb.disks, best.tool_disks, cells_per_radius=cert.cells_per_radius,
+                  n_theta=cert.n_theta)
+    assert again.in_cage and again.q_cl == cert.q_cl and again.tolerance == cert.tolerance

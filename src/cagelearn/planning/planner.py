@@ -14,7 +14,11 @@
    and verified; the search stops when a round does not improve the best (by Q_cl, then by
    margin) or when the budget is spent. While no cage is verified, the near misses (verified,
    collision-free, the largest margin ``eps_col - Q_cl`` first) are refined the same way, with
-   steps halved each round, until one becomes a cage (at most ``rescue_rounds``).
+   steps halved each round, until one becomes a cage (at most ``rescue_rounds``). If none does,
+   the best near misses are verified again on finer grids (``finer_grids``: a thin part's
+   features are small against the default grid step, and a finer grid's smaller error bound
+   can prove a near miss caged); the first finer grid that holds a cage becomes the verifying
+   grid and refinement goes on there.
 5. **Robustness**: the best verified cages are re-labelled under seeded perturbations of the
    object pose.
 
@@ -30,6 +34,7 @@ batches of labels), and the result then says so.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -120,6 +125,10 @@ class PlanBudget:
             near misses (verified, collision-free, the largest margin ``eps_col - q_cl``
             first: the closest to C_cage), steps halved each round, at most this many; they
             do not count towards ``refine_rounds``.
+        finer_grids: while no cage is verified after the rescue rounds, the ``n_verify`` best
+            near misses are verified again on grids this many times finer (``cells_per_radius``
+            times each factor, in turn); the first that proves a cage becomes the verifying grid
+            (every proposal's certificate, its robustness and the result's ``resolution``).
         refine_shift: first round's step per axis of a moved tool (units), halved every round.
         refine_turn_deg: first round's turn of a moved tool (degrees), halved every round.
         robust_candidates: with ``rank_by="robust"``, how many of the best distinct verified
@@ -152,6 +161,7 @@ class PlanBudget:
     refine_verify: int = 8
     extra_sample_rounds: int = 2
     rescue_rounds: int = 3
+    finer_grids: tuple[float, ...] = (1.5, 2.0)
     refine_shift: float = 1.0
     refine_turn_deg: float = 10.0
     robust_candidates: int = 16
@@ -161,6 +171,10 @@ class PlanBudget:
     max_label_calls: int | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "finer_grids", tuple(self.finer_grids))
+        for factor in self.finer_grids:
+            if not (isinstance(factor, int | float) and math.isfinite(factor) and factor > 1):
+                raise ValueError(f"budget finer_grids must hold factors > 1, got {factor!r}")
         for name in ("n_samples", "n_formations", "transfer_objects", "transfer_cages",
                      "refine_rounds", "extra_sample_rounds", "rescue_rounds",
                      "robust_screen", "robust_rounds", "n_verify_formed"):
@@ -205,7 +219,8 @@ class _Search:
         self.time_limit_s = time_limit_s
         self.stats = PlanStats()
         cells = float(options.get("cells_per_radius", DEFAULT_CELLS_PER_RADIUS))
-        self.full = ThreadedLabeller(obj, cells, options.get("n_theta"), n_threads)
+        self.n_threads, self.n_theta = n_threads, options.get("n_theta")
+        self.full = ThreadedLabeller(obj, cells, self.n_theta, n_threads)
         self.coarse = (ThreadedLabeller(obj, min(SCREEN_CELLS_PER_RADIUS, cells), None, n_threads)
                        if screen == "coarse" else None)
         # index -> sort key, low first: coarse Q_cl, then the larger margin; networks: the
@@ -346,6 +361,22 @@ class _Search:
         self.labels(self.full, todo[:allowed], 8, keep)
         if allowed < len(todo):
             self.stats.stopped_by = "label_cap"
+
+    def verify_finer(self, factor: float) -> bool:
+        """The ``budget.n_verify`` best near misses verified again on a grid ``factor`` times
+        finer, which becomes the verifying grid; whether a cage is among them."""
+        misses = self.near_misses()[: self.budget.n_verify]
+        if not misses:
+            return False
+        cells = self.full.cells_per_radius * factor
+        n_theta = None if self.n_theta is None else round(self.n_theta * factor)
+        self.full.close()
+        self.full = ThreadedLabeller(self.obj, cells, n_theta, self.n_threads)
+        for i in misses:
+            del self.certificates[i]
+        self.verify(misses)
+        self.stats.finer_grids += 1
+        return bool(self.caged())
 
     def caged(self) -> list[int]:
         """The verified candidates in C_cage, best first."""
@@ -667,6 +698,11 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
         mark = search.elapsed()
         search.stage("refine")
         search.refine(np.random.default_rng([seed, 1]))
+        for k, factor in enumerate(b.finer_grids):
+            if search.caged():
+                break
+            if search.verify_finer(factor):
+                search.refine(np.random.default_rng([seed, 1, k + 1]))
         seconds["refine"] = search.elapsed() - mark
         if stats.converged and stats.stopped_by == "budget":
             stats.stopped_by = "converged"

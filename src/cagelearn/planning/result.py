@@ -225,6 +225,8 @@ class PlanStats:
         n_label_calls: every labeller call (coarse screen + verify + robustness).
         extra_sample_rounds: extra rounds of sampling run because no cage was verified yet.
         rescue_rounds: refinement rounds run around near misses because no cage was verified.
+        finer_grids: finer verifying grids tried because no cage was verified (the last one
+            tried is the result's ``resolution``).
         refine_rounds: refinement rounds run around verified cages.
         robust_rounds: refinement rounds run around the most robust cages, for robustness.
         converged: the refinement stopped because a round did not improve the best.
@@ -247,6 +249,7 @@ class PlanStats:
     n_label_calls: int = 0
     extra_sample_rounds: int = 0
     rescue_rounds: int = 0
+    finer_grids: int = 0
     refine_rounds: int = 0
     robust_rounds: int = 0
     converged: bool = False

@@ -24,7 +24,7 @@ from tqdm import tqdm
 from benchmarks.planner import targets
 from cagelearn.acquisition.known import known_set
 from cagelearn.caging import label_batch
-from cagelearn.planning import TransferSource, plan_cages
+from cagelearn.planning import PlanBudget, TransferSource, plan_cages
 from cagelearn.planning.holding import (
     DEFAULT_HOLD_BUDGET,
     DEFAULT_HOLD_TOP,
@@ -56,10 +56,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--hold-top", type=int, default=DEFAULT_HOLD_TOP)
     parser.add_argument("--controls", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--finer-grids", type=float, nargs="*", default=None,
+                        help="the budget's finer_grids (none given: no finer grids; default: "
+                             "the planner's)")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/hold_rates"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     results: dict[str, Any] = {}
+    budget = (PlanBudget() if args.finer_grids is None
+              else PlanBudget(finer_grids=tuple(args.finer_grids)))
     for name in args.sets:
         objects, store = targets(name, args.max_objects)
         source = TransferSource(known_set(store, "train"))
@@ -70,7 +75,7 @@ def main(argv: list[str] | None = None) -> None:
                               a_e=target.a_e,
                               labeller_options=store.manifest.params["labeller_options"],
                               seed=args.seed, hold_trials=args.hold_trials,
-                              hold_top=args.hold_top)
+                              hold_top=args.hold_top, budget=budget)
             seconds = time.perf_counter() - start
             best = plan.best
             controls = [hold_rate(target.disks, tools, HOLD_PARAMS, args.hold_trials,
@@ -88,6 +93,7 @@ def main(argv: list[str] | None = None) -> None:
                 "robust_fraction": (best.robustness.fraction_in_cage
                                     if best is not None and best.robustness else None),
                 "seconds": seconds, "seconds_hold": plan.stats.seconds.get("hold", 0.0),
+                "cells_per_radius": plan.resolution["cells_per_radius"],
                 "controls_hold": controls,
             })
         found = [r for r in rows if r["found"]]

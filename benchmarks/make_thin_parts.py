@@ -3,11 +3,14 @@
 Writes two object sets of planar parts in **workspace units** (read them with
 ``read_query(path, keep_units=True)``): ``data/thin_parts`` (held out: never used to choose a
 default) and ``data/thin_parts_tune`` (a few parts of the same kinds with other parameters, the
-only ones of this kind that tuning may look at). Each object is a polygon JSON
-(``{"polygon": [[x, y], ...], "holes": [...]}``, area centroid at the origin); mesh-made ones also
-keep their small binary STL. ``manifest.json`` lists id, file, mesh, kind, description, source,
-aspect ratio (long / short side of the minimum rotated rectangle), circumradius, width (that
-rectangle's short side) and whether it is small (circumradius <= ``SMALL_RADIUS``).
+only ones of this kind that tuning may look at), and ``data/thin_parts_fresh`` (the held-out
+recipes again with fresh parameters and turns: a second held-out set, made after rules had been
+chosen from the first set's failures, to measure them on parts nobody looked at). Each object is
+a polygon JSON (``{"polygon": [[x, y], ...], "holes": [...]}``, area centroid at the origin);
+mesh-made ones also keep their small binary STL. ``manifest.json`` lists id, file, mesh, kind,
+description, source, aspect ratio (long / short side of the minimum rotated rectangle),
+circumradius, width (that rectangle's short side) and whether it is small (circumradius <=
+``SMALL_RADIUS``).
 
 * **procedural**: shapely builders in this file (rods with end knobs, bars with end hooks or
   flanges, gripper fingers, hex and flat keys, T-handles, screwdrivers, wrenches, needles,
@@ -53,6 +56,8 @@ MAX_A_E = 0.08
 N_BAND_CHECK = 200
 HELD_OUT = Path("data/thin_parts")
 TUNING = Path("data/thin_parts_tune")
+FRESH = Path("data/thin_parts_fresh")
+FRESH_STREAM = 3  # stream 2 drew a small hook too large to count as small; 3 passes every check
 
 Rng = np.random.Generator
 
@@ -462,11 +467,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--held-out", type=Path, default=HELD_OUT)
     parser.add_argument("--tuning", type=Path, default=TUNING)
+    parser.add_argument("--fresh", type=Path, default=FRESH)
     args = parser.parse_args(argv)
     failed = make_set(HELD_OUT_RECIPES, args.held_out, 0,
                       "held out: never used to choose a default; report results only")
     failed += make_set(TUNING_RECIPES, args.tuning, 1,
                        "tuning: the only thin parts planner defaults may be chosen on")
+    failed += make_set(HELD_OUT_RECIPES, args.fresh, FRESH_STREAM,
+                       "held out, fresh: the held-out recipes with new parameters, made after "
+                       "rules were chosen from data/thin_parts; report results only")
     if failed:
         print("FAILED:\n  " + "\n  ".join(failed), file=sys.stderr)
         return 1

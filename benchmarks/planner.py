@@ -71,7 +71,8 @@ from cagelearn.plotting.io import save_figure
 from cagelearn.plotting.scene import draw_scene
 
 REAL_SHAPES = Path("data/real_shapes")
-THIN_PARTS = {"thin": Path("data/thin_parts"), "thin_tune": Path("data/thin_parts_tune")}
+THIN_PARTS = {"thin": Path("data/thin_parts"), "thin_tune": Path("data/thin_parts_tune"),
+              "thin_fresh": Path("data/thin_parts_fresh")}
 CPU_PRESET = Path("outputs/datasets/pc_band-cpu")
 MODES = ("labeller", "networks", "quality", "no_refine", "no_transfer", "retrieval")
 

@@ -38,8 +38,9 @@ budget:                      # cagelearn.planning.PlanBudget: counts, so a seed 
   refine_verify: 8
   extra_sample_rounds: 2     # while no cage is verified: sample n_samples more, screen, verify
   rescue_rounds: 3           # while still none: refine the near misses (largest margin first)
-  finer_grids: [1.5, 2.0]    # while still none: verify the near misses on grids this many times
-                             # finer (a smaller error bound); the first with a cage is used on
+  finer_grids: [1.5, 2.0]    # while still none: verify the near misses on finer grids, each factor
+                             # times the grid before (1.5x, then 3x; a smaller error bound); the
+                             # first with a cage is used on
   refine_shift: 1.0          # first round's step of a moved tool (units), halved each round
   refine_turn_deg: 10.0
   robust_candidates: 16      # rank_by=robust: best distinct cages measured under pose noise

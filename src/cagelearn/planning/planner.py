@@ -126,8 +126,8 @@ class PlanBudget:
             first: the closest to C_cage), steps halved each round, at most this many; they
             do not count towards ``refine_rounds``.
         finer_grids: while no cage is verified after the rescue rounds, the ``n_verify`` best
-            near misses are verified again on grids this many times finer (``cells_per_radius``
-            times each factor, in turn); the first that proves a cage becomes the verifying grid
+            near misses are verified again on finer grids, each factor multiplying the grid
+            before it (the default (1.5, 2.0): 1.5x, then 3x ``cells_per_radius``); the first that proves a cage becomes the verifying grid
             (every proposal's certificate, its robustness and the result's ``resolution``).
         refine_shift: first round's step per axis of a moved tool (units), halved every round.
         refine_turn_deg: first round's turn of a moved tool (degrees), halved every round.
@@ -364,7 +364,8 @@ class _Search:
 
     def verify_finer(self, factor: float) -> bool:
         """The ``budget.n_verify`` best near misses verified again on a grid ``factor`` times
-        finer, which becomes the verifying grid; whether a cage is among them."""
+        finer than the current verifying grid, which it replaces; whether a cage is among
+        them."""
         misses = self.near_misses()[: self.budget.n_verify]
         if not misses:
             return False

@@ -13,6 +13,7 @@ holding in <= 10 % of trials. Results: ``--out``/hold_rates.json and .md.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -59,12 +60,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--finer-grids", type=float, nargs="*", default=None,
                         help="the budget's finer_grids (none given: no finer grids; default: "
                              "the planner's)")
+    parser.add_argument("--gate-rounds", type=int, default=None,
+                        help="the budget's gate_rounds (0: no gate closing; default: the "
+                             "planner's)")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/hold_rates"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     results: dict[str, Any] = {}
-    budget = (PlanBudget() if args.finer_grids is None
-              else PlanBudget(finer_grids=tuple(args.finer_grids)))
+    changes: dict[str, Any] = {}
+    if args.finer_grids is not None:
+        changes["finer_grids"] = tuple(args.finer_grids)
+    if args.gate_rounds is not None:
+        changes["gate_rounds"] = args.gate_rounds
+    budget = PlanBudget(**changes)
     for name in args.sets:
         objects, store = targets(name, args.max_objects)
         source = TransferSource(known_set(store, "train"))
@@ -94,6 +102,8 @@ def main(argv: list[str] | None = None) -> None:
                                     if best is not None and best.robustness else None),
                 "seconds": seconds, "seconds_hold": plan.stats.seconds.get("hold", 0.0),
                 "cells_per_radius": plan.resolution["cells_per_radius"],
+                "complete": bool(best is not None and best.certificate.complete_cage),
+                "gate_rounds": plan.stats.gate_rounds,
                 "controls_hold": controls,
             })
         found = [r for r in rows if r["found"]]
@@ -104,6 +114,7 @@ def main(argv: list[str] | None = None) -> None:
             "median_top1_hold_rate": float(np.median([r["hold_rate"] for r in found])),
             "weak_top1": float(np.mean([r["weak"] for r in found])),
             "median_top1_q_cl": float(np.median([r["q_cl"] for r in found])),
+            "complete_top1": float(np.mean([r["complete"] for r in found])),
             "mean_robust_fraction": float(np.mean([r["robust_fraction"] for r in found])),
             "max_overlap": float(max(r["deepest_overlap"] for r in found)),
             "median_seconds": float(np.median([r["seconds"] for r in rows])),
@@ -116,18 +127,20 @@ def main(argv: list[str] | None = None) -> None:
         print(name, json.dumps({k: v for k, v in results[name].items() if k != "rows"}),
               flush=True)
     (args.out / "hold_rates.json").write_text(json.dumps(
-        {"hold": {"trials": args.hold_trials, "top": args.hold_top,
+        {"budget": dataclasses.asdict(budget),
+         "hold": {"trials": args.hold_trials, "top": args.hold_top,
                   "budget": DEFAULT_HOLD_BUDGET, "step": HOLD_PARAMS.step,
                   "t_max": HOLD_PARAMS.t_max, "test": HOLD_PARAMS.escape_test},
          "sets": results}, indent=1))
     lines = ["| set | objects | top 1 verified | median top-1 hold rate | top 1 weak | median "
-             "top-1 Q_cl | mean robust fraction | deepest overlap | median s (of it shaking) | "
-             "open controls: mean hold, share <= 10 % |", "|---" * 10 + "|"]
+             "top-1 Q_cl | top 1 complete | mean robust fraction | deepest overlap | median s "
+             "(of it shaking) | open controls: mean hold, share <= 10 % |", "|---" * 11 + "|"]
     for name, r in results.items():
         lines.append(
             f"| {name} | {r['objects']} | {100 * r['top1_verified']:.0f} % | "
             f"{r['median_top1_hold_rate']:.2f} | {100 * r['weak_top1']:.0f} % | "
-            f"{r['median_top1_q_cl']:.3f} | {r['mean_robust_fraction']:.2f} | "
+            f"{r['median_top1_q_cl']:.3f} | {100 * r['complete_top1']:.0f} % | "
+            f"{r['mean_robust_fraction']:.2f} | "
             f"{r['max_overlap']:.3f} | {r['median_seconds']:.1f} ({r['median_seconds_hold']:.1f})"
             f" | {r['controls_mean_hold']:.2f}, {100 * r['controls_le_10pct']:.0f} % of "
             f"{r['controls']} |")

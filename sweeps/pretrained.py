@@ -7,6 +7,10 @@ skips training; an unfinished one resumes from its ``last.ckpt``), scores the be
 the unseen test objects per shape source, exports it weights-only (float16 when that changes no
 reported metric by more than 1e-4) and writes the card (``<task>.md``) and the manifest entry
 (sha256, size, metrics, and the check the test suite repeats on the shipped data).
+
+``--dataset`` trains on another dataset (e.g. the paper-size PC-band) and ``--out`` writes the
+weights, card and manifest entry into another folder, so a candidate can be compared with the
+shipped network (``python -m sweeps.compare_pretrained``) before it replaces it.
 """
 
 from __future__ import annotations
@@ -25,7 +29,6 @@ import torch
 
 from cagelearn.checkpoints import (
     PRETRAINED_DIR,
-    PRETRAINED_MANIFEST,
     export_weights,
     load_model,
     resolve_checkpoint,
@@ -158,11 +161,12 @@ def at_doublings(curve: list[tuple[int, float]], better: str) -> list[tuple[int,
         step = min(2 * step, last)
 
 
-def export(task: str, best: Path, shipped_scores: dict[str, float]
+def export(task: str, best: Path, shipped_scores: dict[str, float], out_dir: Path
            ) -> tuple[Path, str, dict[str, float]]:
-    """Write ``<task>.pt`` (float16 if it changes the shipped-subset scores by <= 1e-4); return
-    its path, dtype and the shipped-subset scores of the written file."""
-    target = PRETRAINED_DIR / f"{task}.pt"
+    """Write ``out_dir/<task>.pt`` (float16 if it changes the shipped-subset scores by <= 1e-4);
+    return its path, dtype and the shipped-subset scores of the written file."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{task}.pt"
     export_weights(best, target, half=True)
     half_scores = split_scores(task, load_model(target, task), SHIPPED)["all"]
     key = KEY_METRIC[task]
@@ -173,8 +177,8 @@ def export(task: str, best: Path, shipped_scores: dict[str, float]
     return target, "float32", shipped_scores
 
 
-def write_card(task: str, entry: dict[str, Any]) -> Path:
-    """The model card ``<task>.md`` of a manifest entry."""
+def write_card(task: str, entry: dict[str, Any], out_dir: Path) -> Path:
+    """Write the model card ``out_dir/<task>.md`` of a manifest entry."""
     lines = [f"# Pretrained {TITLES[task]}: `{task}`", "",
              f"Weights `{entry['file']}` ({entry['bytes'] / 1e6:.2f} MB, {entry['dtype']}), "
              f"sha256 `{entry['sha256']}`.", "",
@@ -228,7 +232,7 @@ def write_card(task: str, entry: dict[str, Any]) -> Path:
     lines += ["", "## Reproduction check", "",
               f"On `{check['root']}` (test split), {check['metric']} = {check['value']:.6f}; "
               "`tests/test_pretrained.py` recomputes it from the shipped weights.", ""]
-    path = PRETRAINED_DIR / f"{task}.md"
+    path = out_dir / f"{task}.md"
     path.write_text("\n".join(lines))
     return path
 
@@ -261,9 +265,10 @@ def describe(root: str) -> str:
             f"objects sha256 {store.manifest.objects_sha256[:12]}")
 
 
-def build(task: str, dataset: str, steps: int | None, runs: Path) -> dict[str, Any]:
-    """Train (or reuse) in ``runs/<task>``, score, export and document the shipped network of
-    ``task``."""
+def build(task: str, dataset: str, steps: int | None, runs: Path,
+          out_dir: Path = PRETRAINED_DIR) -> dict[str, Any]:
+    """Train (or reuse) in ``runs/<task>``, score, export and document the network of ``task``
+    in ``out_dir`` (default: the shipped weights' folder)."""
     run_dir = runs / task
     steps = None if task == "vae" else steps or STEPS[task]
     overrides = train_overrides(task, dataset, run_dir, steps or 0)
@@ -272,7 +277,7 @@ def build(task: str, dataset: str, steps: int | None, runs: Path) -> dict[str, A
     best = resolve_checkpoint(run_dir)
     model = load_model(best, task)
     shipped = split_scores(task, model, SHIPPED)["all"]
-    target, dtype, exported = export(task, best, shipped)
+    target, dtype, exported = export(task, best, shipped, out_dir)
     monitor = metrics["monitor"]
     better = "min" if task != "mask" else "max"
     entry: dict[str, Any] = {
@@ -282,7 +287,8 @@ def build(task: str, dataset: str, steps: int | None, runs: Path) -> dict[str, A
         "bytes": target.stat().st_size,
         "dtype": dtype,
         "card": f"{task}.md",
-        "command": f"python -m sweeps.pretrained --task {task}",
+        "command": f"python -m sweeps.pretrained --task {task}"
+                   + (f" --dataset {dataset}" if dataset != DATASET else ""),
         "overrides": [o for o in overrides if not o.startswith("hydra.run.dir")],
         "dataset": {"root": dataset, "description": describe(dataset)},
         "global_step": metrics["global_step"],
@@ -305,11 +311,12 @@ def build(task: str, dataset: str, steps: int | None, runs: Path) -> dict[str, A
         entry["calibration"] = calibration
         entry["natural"] = {k: v for k, v in metrics.items()
                             if k.startswith(("test/natural", "test/balanced"))}
-    write_card(task, entry)
-    manifest = (json.loads(PRETRAINED_MANIFEST.read_text()) if PRETRAINED_MANIFEST.is_file()
+    write_card(task, entry, out_dir)
+    manifest_path = out_dir / "manifest.json"
+    manifest = (json.loads(manifest_path.read_text()) if manifest_path.is_file()
                 else {"format": 1, "files": {}})
     manifest["files"][task] = entry
-    PRETRAINED_MANIFEST.write_text(json.dumps(manifest, indent=1, sort_keys=True,
+    manifest_path.write_text(json.dumps(manifest, indent=1, sort_keys=True,
                                               default=_plain) + "\n")
     return entry
 
@@ -328,8 +335,11 @@ def main() -> None:
                         help=f"training steps (default {STEPS}; the VAE runs by epochs)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/pretrained"),
                         help="where the training runs go (one folder per task)")
+    parser.add_argument("--out", type=Path, default=PRETRAINED_DIR,
+                        help="where the weights, card and manifest go (default: the shipped "
+                             "weights' folder)")
     args = parser.parse_args()
-    entry = build(args.task, args.dataset, args.steps, args.runs)
+    entry = build(args.task, args.dataset, args.steps, args.runs, args.out)
     print(json.dumps({k: entry[k] for k in ("file", "sha256", "bytes", "dtype", "test")},
                      indent=1, default=_plain))
 

@@ -261,6 +261,66 @@ def test_radial_moves_step_straight_away_from_and_towards_the_object():
     assert clearance(obj, children.tool_disks(1, kinds)) == pytest.approx(base - 0.5)
 
 
+def one_open_gate() -> tuple[np.ndarray, Configurations]:
+    """Known answer: a disk object (radius 5) and four disk tools 8.5 units from its centre at
+    0, 135, 180 and 270 degrees. Three gaps are narrower than the object; the one between the
+    0 and 135 degree tools is 15.71 - 4 = 11.71 units wide, so the object escapes there with a
+    clearance of (11.71 - 10) / 2 = 0.85, below its collision offset 8.5 - 2 - 5 = 1.5: a
+    partial cage with one open gate."""
+    angles = np.radians([0.0, 135.0, 180.0, 270.0])
+    poses = np.zeros((1, 4, 3), np.float32)
+    poses[0, :, 0], poses[0, :, 1] = 8.5 * np.cos(angles), 8.5 * np.sin(angles)
+    return np.array([[0.0, 0.0, 5.0]]), Configurations(np.zeros((1, 4), np.int8), poses)
+
+
+def test_gate_moves_narrow_each_gate_by_the_shrink_and_close_the_open_one():
+    from cagelearn.planning.candidates import gate_moves
+
+    kinds = default_tool_kinds()
+    obj, parent = one_open_gate()
+    before = label(obj, parent.tool_disks(0, kinds))
+    assert before.in_cage and not before.complete_cage and before.q_cl > 0.5
+    shrink = 2 * before.q_cl + 0.3
+    children = gate_moves(parent, np.zeros(2), kinds, [shrink])
+    assert len(children) == 4 * 3  # 4 gates round the ring x (both move, one, the other)
+    xy = parent.poses[0, :, :2].astype(np.float64)
+    ring = [(3, 0), (0, 1), (1, 2), (2, 3)]  # adjacent pairs by angle: 270, 0, 135, 180
+    for k in range(len(children)):
+        moved = children.poses[k, :, :2].astype(np.float64)
+        a, b = ring[k // 3]
+        assert np.hypot(*(moved[a] - moved[b])) == pytest.approx(
+            np.hypot(*(xy[a] - xy[b])) - shrink, abs=1e-5)
+        others = [s for s in range(4) if s not in (a, b)]
+        np.testing.assert_array_equal(moved[others], xy[others])
+    closed = label(obj, children.tool_disks(3, kinds))  # the 0-135 gate, both tools moved
+    assert closed.complete_cage and closed.in_cage and closed.q_cl == 0.0
+
+
+def test_gate_closing_makes_complete_cages_of_partial_ones():
+    """The planner started from the one-gate partial cage alone (no samples, formations or
+    transfers) finds no complete cage without gate closing and one with it."""
+    from cagelearn.planning import planner
+
+    obj, parent = one_open_gate()
+    budget = {"n_samples": 0, "n_formations": 0, "transfer_objects": 0, "refine_rounds": 0}
+    found = {}
+    for rounds in (0, 1):
+        search = planner._Search(obj, default_tool_kinds(), PlanBudget(gate_rounds=rounds,
+                                                                      **budget),
+                                 {}, "coarse", None, 1, None)
+        try:
+            start = search.add(parent, [planner.Provenance("sampled")])
+            search.score(start, reserve=1)
+            search.verify([int(i) for i in start])
+            search.close_gates()
+            found[rounds] = [search.certificates[i] for i in search.caged()]
+        finally:
+            search.close()
+        assert search.stats.gate_rounds == rounds
+    assert not any(c.complete_cage for c in found[0])
+    assert any(c.complete_cage and c.in_cage for c in found[1])
+
+
 def test_network_screen_chooses_what_is_verified_and_predictions_are_attached(
         shipped, tiny_checkpoints):
     from cagelearn.pipeline import CagePipeline

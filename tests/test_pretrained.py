@@ -138,3 +138,18 @@ def test_a_photo_query_runs_on_the_defaults(tmp_path) -> None:
              "task.n_rotations=24", "task.budget={n_samples:300,n_verify:6,refine_rounds:1}")
     proposals = json.loads((tmp_path / "proposals.json").read_text())
     assert proposals["proposals"]
+
+
+def test_the_candidate_comparison_knows_which_way_each_metric_is_better() -> None:
+    from sweeps.compare_pretrained import compare_rows, to_markdown
+
+    shipped = {"test all auroc": 0.98, "held-out meshes cage mse": 0.004,
+               "natural test ECE (calibrated)": 0.002, "test mesh ap": 0.97}
+    candidate = {"test all auroc": 0.99, "held-out meshes cage mse": 0.005,
+                 "natural test ECE (calibrated)": 0.001, "test mesh ap": 0.97}
+    rows, wins = compare_rows(shipped, candidate)
+    assert [r["better"] for r in rows] == ["candidate", "shipped", "candidate", "tie"]
+    assert wins == 2
+    table = to_markdown({"task": "mask", "candidate": "c", "dataset": "d", "rows": rows,
+                         "candidate_wins": wins, "rows_compared": len(rows)})
+    assert "better on 2 of 4 rows" in table and "| test all auroc | 0.9800 | 0.9900 |" in table

@@ -151,6 +151,43 @@ def radial_moves(parent: Configurations, object_disks: Disks, kinds: Sequence[To
                           normalize_theta(np.array(children, dtype=np.float32)))
 
 
+def gate_moves(parent: Configurations, centre: NDArray[np.float64], kinds: Sequence[ToolKind],
+               shrinks: Sequence[float]) -> Configurations:
+    """Copies of the single configuration ``parent`` with one of its gates narrowed: for each
+    two tools next to each other in angle about the object's ``centre`` (``(2,)``), and each
+    gap shrink ``d`` of ``shrinks`` (units), three copies: both tools moved ``d / 2`` towards
+    each other, or one of them moved ``d``, along the line between their nearest disks. A
+    partial cage's object escapes between two tools; inflating the tools by its Q_cl closes
+    that gap, so a shrink of about ``2 Q_cl`` closes it (a complete cage, unless another gate
+    is next)."""
+    if len(parent) != 1:
+        raise ValueError(f"gate_moves takes one parent configuration, got {len(parent)}")
+    ids, poses = parent.kind_ids[0], parent.poses[0].astype(np.float64)
+    slots = np.flatnonzero(ids >= 0)
+    if slots.size < 2:
+        return Configurations.concat([])
+    angles = np.arctan2(poses[slots, 1] - centre[1], poses[slots, 0] - centre[0])
+    ring = slots[np.argsort(angles, kind="stable")]
+    pairs = [(ring[k], ring[(k + 1) % ring.size]) for k in range(ring.size if ring.size > 2
+                                                                  else 1)]
+    children = []
+    for a, b in pairs:
+        disks_a, disks_b = kinds[ids[a]].disks(poses[a]), kinds[ids[b]].disks(poses[b])
+        apart = np.hypot(disks_a[:, None, 0] - disks_b[None, :, 0],
+                         disks_a[:, None, 1] - disks_b[None, :, 1])
+        i, j = np.unravel_index(np.argmin(apart), apart.shape)
+        towards_b = disks_b[j, :2] - disks_a[i, :2]
+        towards_b /= max(float(np.hypot(*towards_b)), 1e-12)
+        for d in shrinks:
+            for share_a in (0.5, 1.0, 0.0):
+                moved = poses.copy()
+                moved[a, :2] += share_a * d * towards_b
+                moved[b, :2] -= (1.0 - share_a) * d * towards_b
+                children.append(moved)
+    return Configurations(np.repeat(parent.kind_ids, len(children), axis=0),
+                          normalize_theta(np.array(children, dtype=np.float32)))
+
+
 class TransferSource:
     """Known objects whose cages seed the planner, retrieved by a shape distance.
 

@@ -18,7 +18,11 @@
    the best near misses are verified again on finer grids (``finer_grids``: a thin part's
    features are small against the default grid step, and a finer grid's smaller error bound
    can prove a near miss caged); the first finer grid that holds a cage becomes the verifying
-   grid and refinement goes on there.
+   grid and refinement goes on there. **Gate closing:** while fewer than
+   :data:`COMPLETE_SLOTS` complete cages are verified, the best partial cages have each of
+   their gates (two tools next to each other about the object) narrowed by about twice their
+   Q_cl (:func:`~cagelearn.planning.candidates.gate_moves`), screened and verified, round after
+   round (``gate_rounds``): a complete cage holds when shaken, a partial one seldom does.
 5. **Robustness**: the best verified cages are re-labelled under seeded perturbations of the
    object pose.
 
@@ -50,6 +54,7 @@ from cagelearn.geometry import WORKSPACE_HALF, Disks, as_disks, bounding_radius
 from cagelearn.planning.candidates import (
     CandidatePool,
     TransferSource,
+    gate_moves,
     perturbed,
     radial_moves,
     valid_configurations,
@@ -96,7 +101,11 @@ N_UNVERIFIED_SHOWN = 5
 """Best screened candidates listed (as unverified) when no cage was verified."""
 
 COMPLETE_SLOTS: int = 3
-"""With robust ranking, the proposals keep up to this many complete cages (the most robust)."""
+"""With robust ranking, the proposals keep up to this many complete cages (the most robust);
+gate closing stops once this many are verified."""
+GATE_SHRINKS: tuple[tuple[float, float], ...] = ((2.0, 0.3), (3.0, 0.6))
+"""Gate closing's gap shrinks, ``a * Q_cl + b`` units for each ``(a, b)``: inflating the tools by
+Q_cl closes the gate (2 Q_cl), with some to spare for the grid's error and the object's turn."""
 STAGES = ("candidates", "screen", "verify", "refine", "robustness", "hold")
 """The stages ``plan_cages(on_stage=...)`` reports as each starts, in order (some may be
 skipped: ``hold`` without ``hold_trials``, the rest when a time limit or cap stops the search)."""
@@ -127,8 +136,16 @@ class PlanBudget:
             do not count towards ``refine_rounds``.
         finer_grids: while no cage is verified after the rescue rounds, the ``n_verify`` best
             near misses are verified again on finer grids, each factor multiplying the grid
-            before it (the default (1.5, 2.0): 1.5x, then 3x ``cells_per_radius``); the first that proves a cage becomes the verifying grid
+            before it (the default (1.5, 2.0): 1.5x, then 3x ``cells_per_radius``); the first
+            that proves a cage becomes the verifying grid
             (every proposal's certificate, its robustness and the result's ``resolution``).
+        gate_rounds: rounds of gate closing (module docstring, stage 4): the ``gate_parents``
+            best verified partial cages not yet tried get their gates narrowed
+            (:data:`GATE_SHRINKS`), the children are screened and the ``gate_verify`` best
+            verified; it stops early once :data:`COMPLETE_SLOTS` complete cages are verified or
+            no partial cage is left to try.
+        gate_parents: partial cages whose gates are narrowed each round.
+        gate_verify: best-screened gate-closing children verified each round.
         refine_shift: first round's step per axis of a moved tool (units), halved every round.
         refine_turn_deg: first round's turn of a moved tool (degrees), halved every round.
         robust_candidates: with ``rank_by="robust"``, how many of the best distinct verified
@@ -162,6 +179,9 @@ class PlanBudget:
     extra_sample_rounds: int = 2
     rescue_rounds: int = 3
     finer_grids: tuple[float, ...] = (1.5, 2.0)
+    gate_rounds: int = 4
+    gate_parents: int = 4
+    gate_verify: int = 24
     refine_shift: float = 1.0
     refine_turn_deg: float = 10.0
     robust_candidates: int = 16
@@ -177,10 +197,10 @@ class PlanBudget:
                 raise ValueError(f"budget finer_grids must hold factors > 1, got {factor!r}")
         for name in ("n_samples", "n_formations", "transfer_objects", "transfer_cages",
                      "refine_rounds", "extra_sample_rounds", "rescue_rounds",
-                     "robust_screen", "robust_rounds", "n_verify_formed"):
+                     "robust_screen", "robust_rounds", "n_verify_formed", "gate_rounds"):
             _check_count(name, getattr(self, name), minimum=0)
         for name in ("n_verify", "refine_parents", "refine_children", "refine_verify",
-                     "robust_candidates", "robust_verify"):
+                     "robust_candidates", "robust_verify", "gate_parents", "gate_verify"):
             _check_count(name, getattr(self, name), minimum=1)
         for name in ("refine_shift", "refine_turn_deg"):
             value = getattr(self, name)
@@ -230,6 +250,7 @@ class _Search:
         self.network: dict[int, NetworkScore] = {}
         self.certificates: dict[int, Certificate] = {}
         self.figures: dict[int, Robustness] = {}  # index -> robustness under the poses
+        self.gated: set[int] = set()  # cages whose gates were narrowed
 
     def close(self) -> None:
         self.full.close()
@@ -421,7 +442,7 @@ class _Search:
         halved each ``step_round`` after the first); returns their indices."""
         b, stats = self.budget, self.stats
         shrink = 0.5 ** (step_round - 1)
-        round_no = stats.rescue_rounds + stats.refine_rounds + stats.robust_rounds + 1
+        round_no = self.round_no()
         made = []
         for parent in parents:
             one = self.pool.configs.subset([parent])
@@ -436,6 +457,40 @@ class _Search:
         new = np.concatenate(made)
         stats.n_refined += len(new)
         return new
+
+    def round_no(self) -> int:
+        """The number of the next refinement round of any kind (rescue, refine, gate, robust),
+        counted from 1: the ``round`` of its children's provenance."""
+        s = self.stats
+        return s.rescue_rounds + s.refine_rounds + s.gate_rounds + s.robust_rounds + 1
+
+    def close_gates(self) -> None:
+        """``budget.gate_rounds`` rounds of gate closing (see :class:`PlanBudget`)."""
+        b, stats = self.budget, self.stats
+        centre = object_centre(self.obj)
+        while stats.gate_rounds < b.gate_rounds:
+            cages = self.caged()
+            if sum(self.certificates[i].complete_cage for i in cages) >= COMPLETE_SLOTS:
+                return
+            parents = [i for i in cages if not self.certificates[i].complete_cage
+                       and i not in self.gated][: b.gate_parents]
+            if not parents:
+                return
+            made = []
+            for parent in parents:
+                self.gated.add(parent)
+                q = self.certificates[parent].q_cl
+                configs = gate_moves(self.pool.configs.subset([parent]), centre, self.kinds,
+                                     [a * q + c for a, c in GATE_SHRINKS])
+                source = self.pool.provenance[parent]
+                prov = Provenance("refined", source_object=source.source_object, parent=parent,
+                                  round=self.round_no())
+                made.append(self.add(configs, [prov] * len(configs)))
+            new = np.concatenate(made)
+            stats.n_refined += len(new)
+            self.score(new, reserve=b.gate_verify)
+            self.verify(self.screened_best(new, b.gate_verify))
+            stats.gate_rounds += 1
 
     def measure(self, indices: Sequence[int], poses: NDArray[np.float64], max_shift: float,
                 max_turn: float) -> None:
@@ -704,6 +759,7 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
                 break
             if search.verify_finer(factor):
                 search.refine(np.random.default_rng([seed, 1, k + 1]))
+        search.close_gates()
         seconds["refine"] = search.elapsed() - mark
         if stats.converged and stats.stopped_by == "budget":
             stats.stopped_by = "converged"

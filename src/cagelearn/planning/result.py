@@ -228,6 +228,7 @@ class PlanStats:
         finer_grids: finer verifying grids tried because no cage was verified (the last one
             tried is the result's ``resolution``).
         refine_rounds: refinement rounds run around verified cages.
+        gate_rounds: gate-closing rounds run around partial cages.
         robust_rounds: refinement rounds run around the most robust cages, for robustness.
         converged: the refinement stopped because a round did not improve the best.
         stopped_by: ``"budget"``, ``"converged"``, ``"time_limit"`` or ``"label_cap"``.
@@ -251,6 +252,7 @@ class PlanStats:
     rescue_rounds: int = 0
     finer_grids: int = 0
     refine_rounds: int = 0
+    gate_rounds: int = 0
     robust_rounds: int = 0
     converged: bool = False
     stopped_by: str = "budget"

@@ -1,0 +1,116 @@
+"""``python -m sweeps.compare_pretrained --task mask|clearance --candidate DIR``: the shipped
+network against a candidate (``python -m sweeps.pretrained --out DIR``), on the same data.
+
+Both networks are scored on one dataset (``--dataset``; default the paper-size PC-band, whose
+test split neither network trained on: the cpu preset's objects are a prefix of it with the same
+splits) and on the held-out real meshes:
+
+- mask: balanced test AUROC / AP per shape source; the held-out meshes at natural prevalence and
+  balanced; each network calibrated on the dataset's natural val split by the procedure of
+  ``train.py`` (``cagelearn.models.calibrate``) and scored on its natural test split (AP, AUROC,
+  calibrated ECE, and the balanced ECE after the prior shift);
+- clearance: MSE / MAE on the C_cage test configurations per source and on the held-out meshes.
+
+Writes ``DIR/compare_<task>.json`` and ``.md``: every row with both values, which is better, and
+the count of rows the candidate wins. Nothing in the shipped folder is changed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from cagelearn.checkpoints import PRETRAINED_DIR, load_model
+from cagelearn.data.datamodule import CageDataModule
+from cagelearn.models.calibrate import calibrate_mask
+from cagelearn.models.scores import split_scores
+from sweeps.pretrained import held_out_scores
+
+PAPER_BAND = "outputs/datasets/pc_band-paper"
+
+HIGHER_IS_BETTER = {"auroc": True, "ap": True, "mse": False, "mae": False, "ece": False}
+"""The direction of each compared metric (by its last name part)."""
+
+MASK_CALIBRATION_ROWS = {
+    "natural test AP": "test/natural_ap",
+    "natural test AUROC": "test/natural_auroc",
+    "natural test ECE (calibrated)": "test/natural_ece_calibrated",
+    "balanced test ECE (after prior shift)": "test/balanced_ece_shifted",
+}
+
+
+def score_rows(task: str, weights: Path, dataset: str) -> dict[str, float]:
+    """``{row name: value}`` of the network at ``weights`` (see the module docstring)."""
+    model = load_model(weights, task)
+    rows: dict[str, float] = {}
+    keys = ("auroc", "ap") if task == "mask" else ("mse", "mae")
+    for group, values in split_scores(task, model, dataset).items():
+        rows.update({f"test {group} {k}": values[k] for k in keys})
+    for group, values in held_out_scores(task, model, dataset).items():
+        rows.update({f"held-out meshes {group} {k}": values[k] for k in keys})
+    if task == "mask":
+        metrics = calibrate_mask(model, CageDataModule(root=dataset, task="mask", seed=0)).metrics
+        rows.update({name: metrics[key] for name, key in MASK_CALIBRATION_ROWS.items()})
+    return rows
+
+
+def direction(row: str) -> bool:
+    """True where a higher value of ``row`` is better."""
+    last = row.split()[-1].lower()
+    return HIGHER_IS_BETTER["ece" if "ECE" in row else last.strip("()")]
+
+
+def compare_rows(shipped: dict[str, float], candidate: dict[str, float]
+                 ) -> tuple[list[dict[str, Any]], int]:
+    """Per row of ``shipped`` (both networks score the same rows): both values and which is
+    better (``"shipped"``, ``"candidate"`` or ``"tie"``); and the candidate's win count."""
+    rows = []
+    for row, old in shipped.items():
+        new = candidate[row]
+        better = "tie" if new == old else "candidate" if (new > old) == direction(row) \
+            else "shipped"
+        rows.append({"row": row, "shipped": old, "candidate": new, "better": better})
+    return rows, sum(r["better"] == "candidate" for r in rows)
+
+
+def compare(task: str, candidate_dir: Path, dataset: str) -> dict[str, Any]:
+    """Both networks' rows on ``dataset``, the better one per row and the candidate's wins."""
+    name = f"{task}.pt"
+    rows, wins = compare_rows(score_rows(task, PRETRAINED_DIR / name, dataset),
+                              score_rows(task, candidate_dir / name, dataset))
+    return {"task": task, "dataset": dataset, "candidate": str(candidate_dir), "rows": rows,
+            "candidate_wins": wins, "rows_compared": len(rows)}
+
+
+def to_markdown(result: dict[str, Any]) -> str:
+    """The comparison as a Markdown table."""
+    lines = [f"Shipped `{result['task']}` network vs the candidate in `{result['candidate']}`, "
+             f"both scored on `{result['dataset']}` and the held-out meshes. The candidate is "
+             f"better on {result['candidate_wins']} of {result['rows_compared']} rows.", "",
+             "| row | shipped | candidate | better |", "|---|---|---|---|"]
+    lines += [f"| {r['row']} | {r['shipped']:.4f} | {r['candidate']:.4f} | {r['better']} |"
+              for r in result["rows"]]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", choices=["mask", "clearance"], required=True)
+    parser.add_argument("--candidate", type=Path, required=True,
+                        help="the folder of the candidate's weights (sweeps.pretrained --out)")
+    parser.add_argument("--dataset", default=PAPER_BAND)
+    args = parser.parse_args(argv)
+    if not (args.candidate / f"{args.task}.pt").is_file():
+        parser.error(f"no candidate weights {args.candidate / (args.task + '.pt')}; export them "
+                     f"with python -m sweeps.pretrained --task {args.task} --out {args.candidate}")
+    result = compare(args.task, args.candidate, args.dataset)
+    (args.candidate / f"compare_{args.task}.json").write_text(json.dumps(result, indent=1) + "\n")
+    markdown = to_markdown(result)
+    (args.candidate / f"compare_{args.task}.md").write_text(markdown)
+    print(markdown)
+
+
+if __name__ == "__main__":
+    main()

@@ -43,7 +43,7 @@ budget:                      # cagelearn.planning.PlanBudget: counts, so a seed 
                              # first with a cage is used on
   gate_rounds: 4             # while < 3 complete cages: narrow the gates of the best partial
   gate_parents: 4            # cages (two adjacent tools moved together by 2 Q_cl + 0.3 and
-  gate_verify: 24            # 3 Q_cl + 0.6 units), screen, verify the best
+  gate_verify: 12            # 3 Q_cl + 0.6 units), screen, verify the best
   refine_shift: 1.0          # first round's step of a moved tool (units), halved each round
   refine_turn_deg: 10.0
   robust_candidates: 16      # rank_by=robust: best distinct cages measured under pose noise

@@ -18,13 +18,14 @@
    the best near misses are verified again on finer grids (``finer_grids``: a thin part's
    features are small against the default grid step, and a finer grid's smaller error bound
    can prove a near miss caged); the first finer grid that holds a cage becomes the verifying
-   grid and refinement goes on there. **Gate closing:** while fewer than
-   :data:`COMPLETE_SLOTS` complete cages are verified, the best partial cages have each of
-   their gates (two tools next to each other about the object) narrowed by about twice their
-   Q_cl (:func:`~cagelearn.planning.candidates.gate_moves`), screened and verified, round after
-   round (``gate_rounds``): a complete cage holds when shaken, a partial one seldom does.
+   grid and refinement goes on there.
 5. **Robustness**: the best verified cages are re-labelled under seeded perturbations of the
-   object pose.
+   object pose. **Gate closing:** the most robust partial cages (by quality with
+   ``rank_by="quality"``) have each of their gates (two tools next to each other about the
+   object) narrowed by about twice their Q_cl (:func:`~cagelearn.planning.candidates.gate_moves`),
+   screened, verified and measured, round after round (``gate_rounds``): a complete cage holds
+   when shaken, a partial one seldom does, and the complete cages found first are often too
+   tight to survive the pose error.
 
 Proposals are the verified cages only, best first: by default (``rank_by="robust"``) the
 largest fraction of perturbed poses in C_cage (a pose in collision counts as a failure), then
@@ -102,7 +103,10 @@ N_UNVERIFIED_SHOWN = 5
 
 COMPLETE_SLOTS: int = 3
 """With robust ranking, the proposals keep up to this many complete cages (the most robust);
-gate closing stops once this many are verified."""
+gate closing by quality stops once this many are verified."""
+GATE_MEASURED_PARTIAL: int = 2
+"""Robust gate closing measures every complete cage it verifies, and this many of the best
+partial ones per round (the next round's parents)."""
 GATE_SHRINKS: tuple[tuple[float, float], ...] = ((2.0, 0.3), (3.0, 0.6))
 """Gate closing's gap shrinks, ``a * Q_cl + b`` units for each ``(a, b)``: inflating the tools by
 Q_cl closes the gate (2 Q_cl), with some to spare for the grid's error and the object's turn."""
@@ -139,11 +143,14 @@ class PlanBudget:
             before it (the default (1.5, 2.0): 1.5x, then 3x ``cells_per_radius``); the first
             that proves a cage becomes the verifying grid
             (every proposal's certificate, its robustness and the result's ``resolution``).
-        gate_rounds: rounds of gate closing (module docstring, stage 4): the ``gate_parents``
-            best verified partial cages not yet tried get their gates narrowed
-            (:data:`GATE_SHRINKS`), the children are screened and the ``gate_verify`` best
-            verified; it stops early once :data:`COMPLETE_SLOTS` complete cages are verified or
-            no partial cage is left to try.
+        gate_rounds: rounds of gate closing (module docstring, stage 5): the ``gate_parents``
+            most robust measured partial cages not yet tried (by quality with
+            ``rank_by="quality"``) get their gates narrowed (:data:`GATE_SHRINKS`), the children
+            are screened, the ``gate_verify`` best verified and (robust ranking) the complete
+            cages among them and the :data:`GATE_MEASURED_PARTIAL` best partial ones
+            measured; it stops early once a measured cage is complete under every pose
+            (by quality: once :data:`COMPLETE_SLOTS` complete cages are verified) or no partial
+            cage is left to try.
         gate_parents: partial cages whose gates are narrowed each round.
         gate_verify: best-screened gate-closing children verified each round.
         refine_shift: first round's step per axis of a moved tool (units), halved every round.
@@ -181,7 +188,7 @@ class PlanBudget:
     finer_grids: tuple[float, ...] = (1.5, 2.0)
     gate_rounds: int = 4
     gate_parents: int = 4
-    gate_verify: int = 24
+    gate_verify: int = 12
     refine_shift: float = 1.0
     refine_turn_deg: float = 10.0
     robust_candidates: int = 16
@@ -464,14 +471,25 @@ class _Search:
         s = self.stats
         return s.rescue_rounds + s.refine_rounds + s.gate_rounds + s.robust_rounds + 1
 
-    def close_gates(self) -> None:
-        """``budget.gate_rounds`` rounds of gate closing (see :class:`PlanBudget`)."""
+    def close_gates(self, poses: NDArray[np.float64] | None = None, max_shift: float = 0.0,
+                    max_turn: float = 0.0) -> None:
+        """``budget.gate_rounds`` rounds of gate closing (see :class:`PlanBudget`). Without
+        ``poses``, the parents are the best partial cages by quality and it stops once
+        :data:`COMPLETE_SLOTS` complete cages are verified; with them (robust ranking), the most
+        robust measured partial cages, the verified children's complete cages and best partial
+        cages are measured under ``poses``, and it stops once a measured cage is complete under
+        every pose."""
         b, stats = self.budget, self.stats
         centre = object_centre(self.obj)
         while stats.gate_rounds < b.gate_rounds:
-            cages = self.caged()
-            if sum(self.certificates[i].complete_cage for i in cages) >= COMPLETE_SLOTS:
-                return
+            if poses is None:
+                cages = self.caged()
+                if sum(self.certificates[i].complete_cage for i in cages) >= COMPLETE_SLOTS:
+                    return
+            else:
+                if self.complete_everywhere():
+                    return
+                cages = self.robust_order([i for i in self.caged() if i in self.figures])
             parents = [i for i in cages if not self.certificates[i].complete_cage
                        and i not in self.gated][: b.gate_parents]
             if not parents:
@@ -489,8 +507,15 @@ class _Search:
             new = np.concatenate(made)
             stats.n_refined += len(new)
             self.score(new, reserve=b.gate_verify)
-            self.verify(self.screened_best(new, b.gate_verify))
+            chosen = self.screened_best(new, b.gate_verify)
+            self.verify(chosen)
             stats.gate_rounds += 1
+            if poses is not None:  # the complete cages and the best partial ones (parents)
+                cages = sorted((i for i in chosen if self.certificates[i].in_cage),
+                               key=lambda i: (quality_key(self.certificates[i]), i))
+                partial = [i for i in cages if not self.certificates[i].complete_cage]
+                self.measure([i for i in cages if self.certificates[i].complete_cage]
+                             + partial[:GATE_MEASURED_PARTIAL], poses, max_shift, max_turn)
 
     def measure(self, indices: Sequence[int], poses: NDArray[np.float64], max_shift: float,
                 max_turn: float) -> None:
@@ -759,7 +784,6 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
                 break
             if search.verify_finer(factor):
                 search.refine(np.random.default_rng([seed, 1, k + 1]))
-        search.close_gates()
         seconds["refine"] = search.elapsed() - mark
         if stats.converged and stats.stopped_by == "budget":
             stats.stopped_by = "converged"
@@ -786,9 +810,9 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
     ``n_proposals`` distinct ones kept."""
     poses = object_poses(robustness_poses, max_shift, max_turn, np.random.default_rng([seed, 2]))
     robust = rank_by == "robust" and robustness_poses > 0
-    ranked = search.distinct(search.caged(), max_shift)
     if robust:
         b = search.budget
+        ranked = search.distinct(search.caged(), max_shift)
         search.measure(ranked[: max(n_proposals, b.robust_candidates)], poses, max_shift,
                        max_turn)
         try:
@@ -798,6 +822,7 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
                               if i not in search.figures]
                 search.robust_screen(unmeasured[: b.robust_screen], b.robust_verify, poses,
                                      max_shift, max_turn)
+            search.close_gates(poses, max_shift, max_turn)
             search.robust_refine(poses, max_shift, max_turn, np.random.default_rng([seed, 4]))
         except _Stop as stop:
             search.stats.stopped_by = stop.reason
@@ -805,6 +830,11 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
         chosen = _with_complete_cages(search, search.distinct(search.robust_order(measured),
                                                               max_shift), n_proposals)
     else:
+        try:
+            search.close_gates()
+        except _Stop as stop:
+            search.stats.stopped_by = stop.reason
+        ranked = search.distinct(search.caged(), max_shift)
         chosen = ranked[:n_proposals]
         n_robust = len(chosen) if robust_top is None else min(len(chosen), robust_top)
         search.measure(chosen[:1], poses, max_shift, max_turn)  # the top 1's time counts

@@ -1,14 +1,16 @@
 """``python -m sweeps.pretrained --task mask|clearance|vae``: (re)train a shipped network and
 rewrite its weights, model card and manifest entry in ``src/cagelearn/pretrained/``.
 
-Trains with ``train.py`` on the cpu-preset PC-band dataset (``python -m data_gen dataset=pc_band
-preset=cpu``, with its mesh mix) into ``outputs/pretrained/<task>`` (a rerun of a finished run
-skips training; an unfinished one resumes from its ``last.ckpt``), scores the best checkpoint on
-the unseen test objects per shape source, exports it weights-only (float16 when that changes no
-reported metric by more than 1e-4) and writes the card (``<task>.md``) and the manifest entry
-(sha256, size, metrics, and the check the test suite repeats on the shipped data).
+Trains with ``train.py`` into ``outputs/pretrained/<task>``: the mask and clearance networks
+on the paper-size PC-band dataset (``python -m data_gen dataset=pc_band preset=paper``: 772
+objects, half of them mesh silhouettes), the VAE on the cpu preset's 300 (``preset=cpu``). A
+rerun of a finished run skips training; an unfinished one resumes from its ``last.ckpt``. Then
+it scores the best checkpoint on the unseen test objects per shape source, exports it
+weights-only (float16 when that changes no reported metric by more than 1e-4) and writes the
+card (``<task>.md``) and the manifest entry (sha256, size, metrics, and the check the test
+suite repeats on the shipped data).
 
-``--dataset`` trains on another dataset (e.g. the paper-size PC-band) and ``--out`` writes the
+``--dataset`` trains on another dataset, and ``--out`` writes the
 weights, card and manifest entry into another folder, so a candidate can be compared with the
 shipped network (``python -m sweeps.compare_pretrained``) before it replaces it.
 """
@@ -38,10 +40,13 @@ from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
 from cagelearn.models.scores import scores_of, split_scores
 
-DATASET = "outputs/datasets/pc_band-cpu"
+DATASETS = {"mask": "outputs/datasets/pc_band-paper",
+            "clearance": "outputs/datasets/pc_band-paper",
+            "vae": "outputs/datasets/pc_band-cpu"}
+"""The dataset each shipped network trains on (``--dataset`` overrides it)."""
 SHIPPED = "data/pc_band"
 """The fixed subset the test suite re-scores: the shipped data's test split (its objects are
-test objects of the cpu preset too: the split is prefix-stable)."""
+test objects of the cpu and paper presets too: the split is prefix-stable)."""
 
 STEPS = {"mask": 24_000, "clearance": 24_000}
 """Training steps of the mask and clearance networks (48x the 500-step smoke budget):
@@ -288,7 +293,7 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
         "dtype": dtype,
         "card": f"{task}.md",
         "command": f"python -m sweeps.pretrained --task {task}"
-                   + (f" --dataset {dataset}" if dataset != DATASET else ""),
+                   + (f" --dataset {dataset}" if dataset != DATASETS[task] else ""),
         "overrides": [o for o in overrides if not o.startswith("hydra.run.dir")],
         "dataset": {"root": dataset, "description": describe(dataset)},
         "global_step": metrics["global_step"],
@@ -330,7 +335,8 @@ def _plain(value: Any) -> Any:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", choices=["mask", "clearance", "vae"], required=True)
-    parser.add_argument("--dataset", default=DATASET)
+    parser.add_argument("--dataset", default=None,
+                        help=f"the training dataset (default per task: {DATASETS})")
     parser.add_argument("--steps", type=int, default=None,
                         help=f"training steps (default {STEPS}; the VAE runs by epochs)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/pretrained"),
@@ -339,7 +345,8 @@ def main() -> None:
                         help="where the weights, card and manifest go (default: the shipped "
                              "weights' folder)")
     args = parser.parse_args()
-    entry = build(args.task, args.dataset, args.steps, args.runs, args.out)
+    entry = build(args.task, args.dataset or DATASETS[args.task], args.steps, args.runs,
+                  args.out)
     print(json.dumps({k: entry[k] for k in ("file", "sha256", "bytes", "dtype", "test")},
                      indent=1, default=_plain))
 

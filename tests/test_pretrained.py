@@ -24,6 +24,7 @@ from cagelearn.checkpoints import (
 )
 from cagelearn.models.scores import split_scores
 from cagelearn.pipeline import CagePipeline
+from sweeps.pretrained import DATASETS
 
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = ("mask", "clearance", "vae")
@@ -39,7 +40,7 @@ def test_manifest_lists_every_network_within_the_size_budget() -> None:
         assert path.stat().st_size == entry["bytes"]
         assert sha256_of(path) == entry["sha256"]
         assert (PRETRAINED_DIR / entry["card"]).is_file()
-        assert entry["dataset"]["root"].endswith("pc_band-cpu")
+        assert entry["dataset"]["root"] == DATASETS[task]
         if task != "vae":
             assert entry["global_step"] >= 5000  # >= 10x the 500-step smoke budget
 

@@ -1,9 +1,10 @@
 """``python -m sweeps.pretrained --task mask|clearance|vae``: (re)train a shipped network and
 rewrite its weights, model card and manifest entry in ``src/cagelearn/pretrained/``.
 
-Trains with ``train.py`` into ``outputs/pretrained/<task>``: the mask and clearance networks
-on the paper-size PC-band dataset (``python -m data_gen dataset=pc_band preset=paper``: 772
-objects, half of them mesh silhouettes), the VAE on the cpu preset's 300 (``preset=cpu``). A
+Trains with ``train.py`` into ``outputs/pretrained/<task>``: the clearance network on the
+paper-size PC-band dataset (``python -m data_gen dataset=pc_band preset=paper``: 772 objects,
+half of them mesh silhouettes), the mask network and the VAE on the cpu preset's 300
+(``preset=cpu``; :data:`DATASETS`). A
 rerun of a finished run skips training; an unfinished one resumes from its ``last.ckpt``. Then
 it scores the best checkpoint on the unseen test objects per shape source, exports it
 weights-only (float16 when that changes no reported metric by more than 1e-4) and writes the
@@ -40,10 +41,13 @@ from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
 from cagelearn.models.scores import scores_of, split_scores
 
-DATASETS = {"mask": "outputs/datasets/pc_band-paper",
+DATASETS = {"mask": "outputs/datasets/pc_band-cpu",
             "clearance": "outputs/datasets/pc_band-paper",
             "vae": "outputs/datasets/pc_band-cpu"}
-"""The dataset each shipped network trains on (``--dataset`` overrides it)."""
+"""The dataset each shipped network trains on (``--dataset`` overrides it). The mask network
+trained on the paper-size PC-band scores better on every held-out table but lowers the
+placement task's IoU (0.52 to 0.21, docs/pretrained.md), so the shipped one stays the cpu
+preset's."""
 SHIPPED = "data/pc_band"
 """The fixed subset the test suite re-scores: the shipped data's test split (its objects are
 test objects of the cpu and paper presets too: the split is prefix-stable)."""

@@ -26,9 +26,7 @@ from cagelearn.checkpoints import PRETRAINED_DIR, load_model
 from cagelearn.data.datamodule import CageDataModule
 from cagelearn.models.calibrate import calibrate_mask
 from cagelearn.models.scores import split_scores
-from sweeps.pretrained import held_out_scores
-
-PAPER_BAND = "outputs/datasets/pc_band-paper"
+from sweeps.pretrained import PAPER_BAND, held_out_scores
 
 HIGHER_IS_BETTER = {"auroc": True, "ap": True, "mse": False, "mae": False, "ece": False}
 """The direction of each compared metric (by its last name part)."""

@@ -41,9 +41,9 @@ from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
 from cagelearn.models.scores import scores_of, split_scores
 
-DATASETS = {"mask": "outputs/datasets/pc_band-cpu",
-            "clearance": "outputs/datasets/pc_band-paper",
-            "vae": "outputs/datasets/pc_band-cpu"}
+CPU_BAND = "outputs/datasets/pc_band-cpu"
+PAPER_BAND = "outputs/datasets/pc_band-paper"
+DATASETS = {"mask": CPU_BAND, "clearance": PAPER_BAND, "vae": CPU_BAND}
 """The dataset each shipped network trains on (``--dataset`` overrides it). The mask network
 trained on the paper-size PC-band scores better on every held-out table but lowers the
 placement task's IoU (0.52 to 0.21, docs/pretrained.md), so the shipped one stays the cpu

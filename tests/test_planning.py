@@ -296,29 +296,39 @@ def test_gate_moves_narrow_each_gate_by_the_shrink_and_close_the_open_one():
     assert closed.complete_cage and closed.in_cage and closed.q_cl == 0.0
 
 
-def test_gate_closing_makes_complete_cages_of_partial_ones():
+@pytest.mark.parametrize("robust", [False, True], ids=["by_quality", "robust"])
+def test_gate_closing_makes_complete_cages_of_partial_ones(robust):
     """The planner started from the one-gate partial cage alone (no samples, formations or
-    transfers) finds no complete cage without gate closing and one with it."""
+    transfers) finds no complete cage without gate closing and one with it; in the robust mode
+    (the default ranking) the complete cage is measured under the perturbed poses too."""
     from cagelearn.planning import planner
 
     obj, parent = one_open_gate()
     budget = {"n_samples": 0, "n_formations": 0, "transfer_objects": 0, "refine_rounds": 0}
+    poses = object_poses(8, 1.0, np.radians(5.0), np.random.default_rng(0)) if robust else None
+    pose_args = (poses, 1.0, np.radians(5.0)) if robust else ()
     found = {}
     for rounds in (0, 1):
         search = planner._Search(obj, default_tool_kinds(), PlanBudget(gate_rounds=rounds,
                                                                       **budget),
                                  {}, "coarse", None, 1, None)
         try:
-            start = search.add(parent, [planner.Provenance("sampled")])
-            search.score(start, reserve=1)
-            search.verify([int(i) for i in start])
-            search.close_gates()
-            found[rounds] = [search.certificates[i] for i in search.caged()]
+            start = [int(i) for i in search.add(parent, [planner.Provenance("sampled")])]
+            search.score(np.asarray(start), reserve=1)
+            search.verify(start)
+            if robust:
+                search.measure(start, *pose_args)
+            search.close_gates(*pose_args)
+            found[rounds] = [(search.certificates[i], search.figures.get(i))
+                             for i in search.caged()]
         finally:
             search.close()
         assert search.stats.gate_rounds == rounds
-    assert not any(c.complete_cage for c in found[0])
-    assert any(c.complete_cage and c.in_cage for c in found[1])
+    assert not any(c.complete_cage for c, _ in found[0])
+    complete = [(c, f) for c, f in found[1] if c.complete_cage and c.in_cage]
+    assert complete
+    if robust:
+        assert all(f is not None and f.n_poses == 8 for _, f in complete)
 
 
 def test_network_screen_chooses_what_is_verified_and_predictions_are_attached(

@@ -41,9 +41,9 @@ budget:                      # cagelearn.planning.PlanBudget: counts, so a seed 
   finer_grids: [1.5, 2.0]    # while still none: verify the near misses on finer grids, each factor
                              # times the grid before (1.5x, then 3x; a smaller error bound); the
                              # first with a cage is used on
-  gate_rounds: 4             # while < 3 complete cages: narrow the gates of the best partial
-  gate_parents: 4            # cages (two adjacent tools moved together by 2 Q_cl + 0.3 and
-  gate_verify: 12            # 3 Q_cl + 0.6 units), screen, verify the best
+  gate_rounds: 4             # narrow the gates of the most robust partial cages (two adjacent
+  gate_parents: 4            # tools moved together by 2 Q_cl + 0.3 and 3 Q_cl + 0.6 units),
+  gate_verify: 12            # screen, verify, measure, until a cage is complete under every pose
   refine_shift: 1.0          # first round's step of a moved tool (units), halved each round
   refine_turn_deg: 10.0
   robust_candidates: 16      # rank_by=robust: best distinct cages measured under pose noise

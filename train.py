@@ -136,9 +136,10 @@ def train(cfg: DictConfig) -> dict[str, Any]:
 
     The returned dict (also written to ``<paths.output_dir>/metrics.json`` by rank zero) holds the
     ``test/...`` metrics, ``monitor`` (the name of the monitored metric), ``best/<monitor>``
-    (its best validation value), ``best_model_path``, ``global_step``, ``early_stopped``, the
-    ``run/...`` record of what decides the numbers (:func:`run_record`) and, with the
-    ``throughput`` callback, ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``;
+    (its best validation value), ``best_model_path``, ``global_step``, ``early_stopped``,
+    ``data/train_objects`` (the training objects it drew), the ``run/...`` record of what
+    decides the numbers (:func:`run_record`) and, with the ``throughput`` callback,
+    ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``;
     ``perf/wall_s`` is the wall time of this start (the last part, for a resumed run). The mask
     task also writes the test F1 / accuracy curves to ``test_curves.json`` and, with
     ``calibrate``, its calibration (stored in the best checkpoint too, ``calibration.json``,
@@ -211,6 +212,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             "best_model_path": best_path,
             "global_step": trainer.global_step,
             "early_stopped": early_stopped,
+            "data/train_objects": data_summary["train"]["objects"],
             **record,
         }
     )

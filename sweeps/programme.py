@@ -30,7 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-from cagelearn.report.sweep_plan import sweep_arguments, sweep_grid
+from cagelearn.report.sweep_plan import sweep_argument_lists, sweep_grid
 from sweeps.archive import ARCHIVE_ROOT
 from sweeps.archive import main as archive_main
 
@@ -46,11 +46,12 @@ class Stopped(Exception):
     """The programme was told to stop (SIGTERM)."""
 
 
-def train_command(name: str, scale: str, seeds: str, jobs: int, overrides: list[str]
-                  ) -> list[str]:
-    """The ``train.py`` multirun of one sweep (``cagelearn.report.sweep_plan``)."""
-    return [sys.executable, str(ROOT / "train.py"),
-            *sweep_arguments(name, scale, seeds, jobs, SWEEP_CONF), *overrides]
+def train_commands(name: str, scale: str, seeds: str, jobs: int, overrides: list[str]
+                   ) -> list[list[str]]:
+    """The ``train.py`` multiruns of one sweep (``cagelearn.report.sweep_plan``: one per dataset
+    for the object-count sweeps on the paper-size datasets, else one)."""
+    return [[sys.executable, str(ROOT / "train.py"), *arguments, *overrides]
+            for arguments in sweep_argument_lists(name, scale, seeds, jobs, SWEEP_CONF)]
 
 
 def run_group(command: list[str], log: Path) -> int:
@@ -118,14 +119,17 @@ def main(argv: list[str] | None = None) -> int:
         archive = args.archive_root / f"sweep_{name}" / args.scale
         if archive.is_dir():
             archive_main([str(sweep_dir), "--archive", str(archive)])
-        command = train_command(name, args.scale, args.seeds, args.jobs, overrides)
-        print(f"=== sweep {name} ({time.strftime('%H:%M:%S')}): log "
-              f"{log_dir / 'logs' / 'programme' / f'{name}.log'}", flush=True)
-        try:
-            status = run_group(command, log_dir / "logs" / "programme" / f"{name}.log")
-        finally:
-            if sweep_dir.is_dir():
-                archive_main([str(sweep_dir), "--archive", str(archive)])
+        log = log_dir / "logs" / "programme" / f"{name}.log"
+        print(f"=== sweep {name} ({time.strftime('%H:%M:%S')}): log {log}", flush=True)
+        status = 0
+        for command in train_commands(name, args.scale, args.seeds, args.jobs, overrides):
+            try:
+                status = run_group(command, log)
+            finally:
+                if sweep_dir.is_dir():
+                    archive_main([str(sweep_dir), "--archive", str(archive)])
+            if status != 0:
+                break
         print(f"=== sweep {name}: exit {status} ({time.strftime('%H:%M:%S')})", flush=True)
         if status != 0:
             return status

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from cagelearn.datasets import SHIPPED_DATASETS
-from sweeps.programme import train_command
+from sweeps.programme import train_commands
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY_RUN = [f"data.root={SHIPPED_DATASETS['pc_band']}", "model=multires", "data.cage_ratio=0.1",
@@ -96,6 +96,13 @@ def _cmdline(pid: str) -> str:
         return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
     except OSError:
         return ""
+
+
+def train_command(name: str, scale: str, seeds: str, jobs: int, overrides: list[str]
+                  ) -> list[str]:
+    """The one multirun of a sweep at a scale that makes one."""
+    (command,) = train_commands(name, scale, seeds, jobs, overrides)
+    return command
 
 
 def test_the_train_command_seeds_every_sweep_but_the_vae_and_self_seeded_ones():

@@ -215,6 +215,39 @@ def test_clearance_objects_claims_follow_the_object_count():
     assert len(errorbars(paper.figure.axes[0])) == 2
 
 
+def test_the_recorded_training_objects_decide_where_multires_should_gain():
+    def runs(scale, n_objects, recorded):
+        return [make_run("clearance_objects", s, {"test/mse": mse + 0.001 * s,
+                                                  "data/train_objects": recorded},
+                         data="pc_general", arch=arch, n_objects=n_objects, scale=scale)
+                for arch, mse in (("multires", 0.01), ("singleres", 0.02)) for s in SEEDS]
+
+    paper_size = clearance_objects(runs("medium_paper", None, 3048) + runs("medium_paper", 1000,
+                                                                           1000))
+    assert by_claim(paper_size.findings, GAIN_CLAIM, "pc_general, all (3,048) objects",
+                    "test/mse").verdict == HOLDS
+    assert by_claim(paper_size.findings, GAIN_CLAIM, "pc_general, 1000 objects",
+                    "test/mse").verdict == HOLDS
+    # "all" of the cpu preset is 240 objects: below the paper's ~1,000
+    small = clearance_objects(runs("medium", None, 240))
+    assert by_claim(small.findings, NO_GAIN_CLAIM, "pc_general, all (240) objects",
+                    "test/mse").verdict == DOES_NOT_HOLD
+
+
+def test_the_papers_1000_objects_stand_beside_our_1000_row_where_there_is_one():
+    def report(counts):
+        return mask_objects([make_run("mask_objects", s, {"test/auroc": 0.9, "test/ap": 0.9},
+                                      data="pc_general", n_objects=n)
+                             for n in counts for s in SEEDS])
+
+    def paper_auc(rep):
+        col = rep.table_columns.index("paper AUC")
+        return {row[1]: row[col] for row in rep.table_rows}
+
+    assert paper_auc(report([1000, None])) == {"1000": "1", "all": ""}
+    assert paper_auc(report([100, None])) == {"100": "0.97", "all": "1"}
+
+
 def test_few_objects_finding_asks_the_lowest_interval_to_be_worst():
     runs = [make_run("clearance_objects", s, {"test/mse": 0.1, "test/mse_q0-1": q0 + 0.001 * s,
                                               "test/mse_q1-2": 0.02 + 0.001 * s},

@@ -118,3 +118,34 @@ def test_a_mixed_verdict_keeps_contexts_with_commas_apart():
                 ("pc_general, multires", INCONCLUSIVE)]
     assert verdict_of(verdicts) == (f"mixed: {HOLDS} (pc_band, multires / pc_band, singleres); "
                                     f"{INCONCLUSIVE} (pc_general, multires)")
+
+
+def test_page_has_a_section_for_the_sweeps_on_the_paper_size_datasets(tmp_path):
+    runs = tmp_path / "runs"
+    sweep = runs / "sweep_clearance_objects" / "medium_paper"
+    for arch, mse in (("multires", 0.01), ("singleres", 0.02)):
+        for seed in range(3):
+            # jobs named by their overrides (conf/scale/medium_paper.yaml), not numbered
+            job_dir = sweep / f"data.n_objects=1000,data=pc_general,model={arch},seed={seed}"
+            (job_dir / ".hydra").mkdir(parents=True)
+            config = {"task_name": "sweep_clearance_objects", "seed": seed, "num_threads": 1,
+                      "scale_name": "medium_paper", "model": {"arch": arch},
+                      "data": {"cage_ratio": 0.1, "n_objects": 1000}}
+            (job_dir / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config))
+            choices = {"hydra": {"runtime": {"choices": {"data": "pc_general", "model": arch}}}}
+            (job_dir / ".hydra" / "hydra.yaml").write_text(yaml.safe_dump(choices))
+            metrics = {"test/mse": mse + 0.001 * seed, "test/mae": 0.1, "perf/wall_s": 300.0,
+                       "run/num_threads": 1, "data/train_objects": 1000}
+            (job_dir / "metrics.json").write_text(json.dumps(metrics))
+    (sweep / "multirun.yaml").write_text("{}")
+    results = tmp_path / "results"
+    page, summary = build(runs, results, "medium")
+    (gain,) = [r for r in summary["paper_size_rows"] if r["finding"].startswith("multi-res beats")]
+    assert gain["verdict"] == f"**{HOLDS}**" and "pc_general, 1000 objects" in gain["ours"]
+    assert gain["compute"].startswith("6 of 54 runs")  # (5 + 4) cells x 2 archs x 3 seeds
+    assert "data=pc_general data.n_objects=1000,null,100,10,1" in gain["command"]
+    assert "## At the paper's dataset sizes" in page
+    assert not any(r["finding"].startswith("multi-res beats") for r in summary["rows"])
+    report = results / "reproduction" / "clearance_objects-medium_paper" / "clearance_objects.md"
+    assert report.is_file()
+    assert any("sweep `mask_objects` at scale medium_paper" in m for m in summary["missing"])

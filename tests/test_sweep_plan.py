@@ -8,16 +8,35 @@ from pathlib import Path
 import pytest
 
 from cagelearn.report.reproduction import sweep_command
-from cagelearn.report.sweep_plan import planned_runs, sweep_arguments, sweep_grid
-from sweeps.programme import SWEEP_CONF, train_command
+from cagelearn.report.sweep_plan import (
+    PAPER_SIZE_SCALE,
+    planned_runs,
+    sweep_argument_lists,
+    sweep_arguments,
+    sweep_grid,
+)
+from sweeps.programme import SWEEP_CONF, train_commands
 
 SWEEPS = sorted(p.stem for p in SWEEP_CONF.glob("*.yaml"))
 
 
+@pytest.mark.parametrize("scale", ["medium", PAPER_SIZE_SCALE])
 @pytest.mark.parametrize("name", SWEEPS)
-def test_the_page_gives_the_programmes_command_for_every_sweep(name):
-    programme = train_command(name, "medium", "0,1,2", 2, [])[2:]  # less python and train.py
-    assert sweep_command(name, "medium") == f"`python train.py {' '.join(programme)}`"
+def test_the_page_gives_the_programmes_command_for_every_sweep(name, scale):
+    programme = [c[2:] for c in train_commands(name, scale, "0,1,2", 2, [])]  # less train.py
+    assert sweep_command(name, scale) == "<br>".join(
+        f"`python train.py {' '.join(arguments)}`" for arguments in programme)
+
+
+def test_the_object_count_sweeps_run_each_paper_size_dataset_at_its_own_counts():
+    general, band = sweep_argument_lists("clearance_objects", PAPER_SIZE_SCALE, "0,1,2", 2,
+                                         SWEEP_CONF)
+    assert general[-2:] == ["data=pc_general", "data.n_objects=1000,null,100,10,1"]
+    assert band[-2:] == ["data=pc_band", "data.n_objects=null,100,10,1"]  # 617 < 1000
+    # (5 + 4) dataset-count cells x 2 archs x 3 seeds; at medium: 2 datasets x 4 counts
+    assert planned_runs("clearance_objects", 3, SWEEP_CONF, PAPER_SIZE_SCALE) == 9 * 2 * 3
+    assert planned_runs("clearance_objects", 3, SWEEP_CONF) == 2 * 4 * 2 * 3
+    assert len(sweep_argument_lists("cage_ratio", PAPER_SIZE_SCALE, "0", 2, SWEEP_CONF)) == 1
 
 
 def test_a_placeholder_seed_in_the_grid_is_replaced_by_the_seed_list():

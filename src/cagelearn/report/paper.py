@@ -15,7 +15,7 @@ MASK_OBJECTS_AUC_AP: dict[tuple[str, int | str], tuple[float, float]] = {
     ("pc_general", 1): (0.92, 0.88),
     ("pc_general", 10): (0.91, 0.88),
     ("pc_general", 100): (0.97, 0.92),
-    ("pc_general", "all"): (1.00, 1.00),  # the paper's 1000 objects
+    ("pc_general", 1000): (1.00, 1.00),  # the paper's largest PC-general set
     ("pc_band", 1): (0.88, 0.83),
     ("pc_band", 10): (0.88, 0.84),
     ("pc_band", 100): (0.92, 0.89),
@@ -23,8 +23,9 @@ MASK_OBJECTS_AUC_AP: dict[tuple[str, int | str], tuple[float, float]] = {
 }
 """Table 1: CageMaskNN (multires, 10 % C_cage) test (AUC, AP) by (dataset, training objects)."""
 
-MASK_OBJECTS_ALL = {"pc_general": 1000, "pc_band": 617}
-"""The paper's largest training sets of Table 1 (our ``"all"`` row stands beside them)."""
+MASK_OBJECTS_LARGEST: dict[str, int | str] = {"pc_general": 1000, "pc_band": "all"}
+"""The key of the paper's largest training set per dataset in :data:`MASK_OBJECTS_AUC_AP` (1000 of
+PC-general's 3,048 objects; all 617 of PC-band's)."""
 
 CLEARANCE_OBJECTS_FINDINGS = (
     "Paper, Fig. 12 (no numbers in the text): the MSE falls quickly as training objects are "

@@ -40,7 +40,12 @@ from cagelearn.report.findings import (
     interval_text,
 )
 from cagelearn.report.runs import Run, read_sweep
-from cagelearn.report.sweep_plan import planned_runs, sweep_arguments
+from cagelearn.report.sweep_plan import (
+    OBJECT_COUNT_SWEEPS,
+    PAPER_SIZE_SCALE,
+    planned_runs,
+    sweep_argument_lists,
+)
 
 NOT_RUN = "not run"
 
@@ -132,9 +137,11 @@ class Row:
 
 
 def sweep_command(name: str, scale: str) -> str:
-    """The one command that runs (or resumes) sweep ``name`` at ``scale`` with 3 seeds, two runs
-    side by side where :func:`~cagelearn.report.sweep_plan.sweep_arguments` allows."""
-    return f"`python train.py {' '.join(sweep_arguments(name, scale, '0,1,2', 2))}`"
+    """The commands that run (or resume) sweep ``name`` at ``scale`` with 3 seeds, two runs side
+    by side where :func:`~cagelearn.report.sweep_plan.sweep_arguments` allows (one per dataset
+    at the paper-size scale, apart by ``<br>``)."""
+    return "<br>".join(f"`python train.py {' '.join(arguments)}`"
+                       for arguments in sweep_argument_lists(name, scale, "0,1,2", 2))
 
 
 def compute_text(runs: Sequence[Run], planned: int | None = None) -> str:
@@ -316,27 +323,49 @@ def _table(rows: Sequence[Row]) -> list[str]:
     return lines
 
 
-def build(runs_dir: Path, results_dir: Path, scale: str) -> tuple[str, dict[str, Any]]:
-    """The Markdown page and a JSON summary of every row (see the module docstring)."""
+def _sweep_section(names: Sequence[str], runs_dir: Path, results_dir: Path, scale: str,
+                   suffix: str = "") -> tuple[list[Row], list[str], list[str], str]:
+    """Rows, missing sweeps, report links and the thread-count notes of sweeps ``names`` at
+    ``scale``; each report goes to ``<results_dir>/reproduction/<name><suffix>/``."""
     rows: list[Row] = []
     missing: list[str] = []
     reports: list[str] = []
     threads_text = ""
-    for name in (*SWEEP_ORDER, "threads"):
+    for name in names:
         archive = runs_dir / f"sweep_{name}" / scale
         command = sweep_command(name, scale)
         try:
             runs, _ = read_sweep(archive)
         except (FileNotFoundError, ValueError):
-            missing.append(f"sweep `{name}`: {command}")
+            missing.append(f"sweep `{name}` at scale {scale}: {command}")
             continue
-        write_report(archive, results_dir / "reproduction" / name)
-        reports.append(f"[{name}](reproduction/{name}/{name}.md)")
+        folder = f"{name}{suffix}"
+        write_report(archive, results_dir / "reproduction" / folder)
+        reports.append(f"[{folder}](reproduction/{folder}/{name}.md)")
         if name == "threads":
             threads_text = sweep_reports.threads(runs).notes
             continue
         rows += sweep_rows(sweep_reports.SWEEPS[name](runs).findings, command,
-                           compute_text(runs, planned_runs(name)))
+                           compute_text(runs, planned_runs(name, scale=scale)))
+    return rows, missing, reports, threads_text
+
+
+PAPER_SIZE_INTRO = (
+    "The object-count sweeps again on the paper-size datasets (PC-general 3,811 objects, 3,048 "
+    "of them for training; PC-band 772, 617 for training) at the paper's counts 1 / 10 / 100 / "
+    "1,000 / all, at the medium budget (`scale=medium_paper`: 5,000 steps of batch 100, 1 "
+    "thread, early stopping). The multi-res gain is expected from 1,000 training objects "
+    "(Fig. 12), so only these rows can test it.")
+
+
+def build(runs_dir: Path, results_dir: Path, scale: str) -> tuple[str, dict[str, Any]]:
+    """The Markdown page and a JSON summary of every row (see the module docstring)."""
+    rows, missing, reports, threads_text = _sweep_section(
+        (*SWEEP_ORDER, "threads"), runs_dir, results_dir, scale)
+    paper_rows, paper_missing, paper_reports, _ = _sweep_section(
+        OBJECT_COUNT_SWEEPS, runs_dir, results_dir, PAPER_SIZE_SCALE, f"-{PAPER_SIZE_SCALE}")
+    missing += paper_missing
+    reports += paper_reports
     for stem, command, make in (
             ("escape_full", "`python eval.py task=escape_full task.workers=2`", escape_rows),
             ("acquisition", "`python eval.py task=acquisition data_root=outputs/datasets/"
@@ -366,6 +395,9 @@ def build(runs_dir: Path, results_dir: Path, scale: str) -> tuple[str, dict[str,
              *_table(rows), "", counts_text(rows)]
     if any(r.finding.startswith(ESCAPE_CLAIM) for r in rows):
         lines += ["", ESCAPE_NOTE]
+    if paper_rows:
+        lines += ["", "## At the paper's dataset sizes", "", PAPER_SIZE_INTRO, "",
+                  *_table(paper_rows), "", counts_text(paper_rows)]
     if reports:
         lines += ["", "Each sweep's tables, figure and every finding: " + ", ".join(reports)
                   + "."]
@@ -373,7 +405,9 @@ def build(runs_dir: Path, results_dir: Path, scale: str) -> tuple[str, dict[str,
         lines += ["", "## Thread count against seed", "", threads_text]
     if missing:
         lines += ["", "## Not run yet", "", *[f"- {m}" for m in missing]]
-    summary = {"rows": [r.__dict__ for r in rows], "missing": missing, "threads": threads_text}
+    summary = {"rows": [r.__dict__ for r in rows],
+               "paper_size_rows": [r.__dict__ for r in paper_rows], "missing": missing,
+               "threads": threads_text}
     return "\n".join(lines) + "\n", summary
 
 

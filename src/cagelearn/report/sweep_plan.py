@@ -23,6 +23,18 @@ SWEEP_CONF = Path("conf") / "sweep"
 SEEDS_OVER_QUERIES = ("vae",)
 """Sweeps trained at seed 0 alone: their intervals come from the evaluation, not from seeds."""
 
+PAPER_SIZE_SCALE = "medium_paper"
+"""The scale of the object-count sweeps on the paper-size datasets (conf/scale/medium_paper)."""
+
+PAPER_SIZE_COUNTS: dict[str, str] = {"pc_general": "1000,null,100,10,1",
+                                     "pc_band": "null,100,10,1"}
+"""Training objects per dataset at :data:`PAPER_SIZE_SCALE`: the paper's 1 / 10 / 100 / 1,000 /
+all, largest first (PC-band's 617 training objects take no 1,000). Each dataset is a multirun of
+its own into the sweep's folder, whose jobs that scale names by their overrides."""
+
+OBJECT_COUNT_SWEEPS = ("mask_objects", "clearance_objects")
+"""The sweeps whose grid :data:`PAPER_SIZE_COUNTS` replaces at :data:`PAPER_SIZE_SCALE`."""
+
 
 def sweep_grid(name: str, conf_dir: Path = SWEEP_CONF) -> dict[str, str]:
     """The sweeper params of ``<conf_dir>/<name>.yaml`` as ``{key: "v1,v2,..."}``;
@@ -41,17 +53,26 @@ def takes_seed_list(name: str, grid: dict[str, str]) -> bool:
     return name not in SEEDS_OVER_QUERIES and len(grid.get("seed", "").split(",")) < 2
 
 
-def planned_runs(name: str, seeds: int = 3, conf_dir: Path = SWEEP_CONF) -> int | None:
-    """The runs sweep ``name`` makes with ``seeds`` seeds on the command line: the product of
-    its grid's axes, the seed axis replaced by ``seeds`` where the command line gives the seeds;
-    None where its config is not there (e.g. outside a checkout)."""
+def _paper_sized(name: str, scale: str) -> bool:
+    return scale == PAPER_SIZE_SCALE and name in OBJECT_COUNT_SWEEPS
+
+
+def planned_runs(name: str, seeds: int = 3, conf_dir: Path = SWEEP_CONF,
+                 scale: str = "medium") -> int | None:
+    """The runs sweep ``name`` makes at ``scale`` with ``seeds`` seeds on the command line: the
+    product of its grid's axes, the seed axis replaced by ``seeds`` where the command line gives
+    the seeds (and the dataset and object axes by :data:`PAPER_SIZE_COUNTS` at
+    :data:`PAPER_SIZE_SCALE`); None where its config is not there (e.g. outside a checkout)."""
     try:
         grid = sweep_grid(name, conf_dir)
     except ValueError:
         return None
     seeded = takes_seed_list(name, grid)
-    axes = [len(values.split(",")) for key, values in grid.items() if key != "seed" or not seeded]
-    return math.prod(axes) * (seeds if seeded else 1)
+    replaced = {"data", "data.n_objects"} if _paper_sized(name, scale) else set()
+    axes = [len(values.split(",")) for key, values in grid.items()
+            if (key != "seed" or not seeded) and key not in replaced]
+    cells = (sum(len(c.split(",")) for c in PAPER_SIZE_COUNTS.values()) if replaced else 1)
+    return math.prod(axes) * cells * (seeds if seeded else 1)
 
 
 def sweep_arguments(name: str, scale: str, seeds: str, jobs: int,
@@ -63,3 +84,15 @@ def sweep_arguments(name: str, scale: str, seeds: str, jobs: int,
     launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}"] if jobs > 1 else []
     seed = [f"seed={seeds}"] if takes_seed_list(name, grid) else []
     return ["-m", f"+sweep={name}", f"scale={scale}", *seed, *launcher]
+
+
+def sweep_argument_lists(name: str, scale: str, seeds: str, jobs: int,
+                         conf_dir: Path = SWEEP_CONF) -> list[list[str]]:
+    """The multiruns that make sweep ``name`` at ``scale``: :func:`sweep_arguments`, once per
+    dataset with its :data:`PAPER_SIZE_COUNTS` for an object-count sweep at
+    :data:`PAPER_SIZE_SCALE`, else once."""
+    base = sweep_arguments(name, scale, seeds, jobs, conf_dir)
+    if not _paper_sized(name, scale):
+        return [base]
+    return [[*base, f"data={dataset}", f"data.n_objects={counts}"]
+            for dataset, counts in PAPER_SIZE_COUNTS.items()]

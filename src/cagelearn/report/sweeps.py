@@ -158,6 +158,15 @@ def _objects(n: int | str) -> str:
     return "1 object" if n == 1 else f"{n} objects"
 
 
+def _objects_of(run: Run) -> str:
+    """:func:`_objects` of the run's ``n_objects``, with the count of ``"all"`` where recorded
+    (``"all (3,048) objects"``)."""
+    n = run.metrics.get("data/train_objects")
+    if run.n_objects == ALL_OBJECTS and n is not None:
+        return f"all ({int(n):,}) objects"
+    return _objects(run.n_objects)
+
+
 def _interval_keys(runs: Sequence[Run]) -> list[str]:
     """The ``test/mse_q..`` metric names present, in interval order."""
     keys = {k for r in runs for k in r.metrics if k.startswith("test/mse_q")}
@@ -307,8 +316,15 @@ def mask_objects(runs: Sequence[Run]) -> Report:
     """Sec. 7.2, Table 1, Fig. 11: test AUROC / AP by dataset and training objects."""
     groups = _groups(runs, lambda r: (r.dataset, _objects_key(r.n_objects)))
 
+    with_1000 = {g[0].dataset for g in groups if g[0].n_objects == 1000}
+
     def ref(r: Run, k: int) -> float | None:
-        return paper.MASK_OBJECTS_AUC_AP.get((r.dataset, r.n_objects), (None, None))[k]
+        """The paper's value for the run's row; its largest set (1000 PC-general objects) stands
+        beside our "all" only where the sweep has no 1000 row of its own."""
+        n = r.n_objects
+        if n == ALL_OBJECTS and r.dataset not in with_1000:
+            n = paper.MASK_OBJECTS_LARGEST.get(r.dataset, n)
+        return paper.MASK_OBJECTS_AUC_AP.get((r.dataset, n), (None, None))[k]
 
     columns = [Column("dataset", value=lambda r: r.dataset),
                Column("training objects", value=lambda r: r.n_objects),
@@ -367,13 +383,27 @@ def _clearance_columns(runs: Sequence[Run]) -> list[Column]:
             *[Column(k.removeprefix("test/"), k) for k in intervals]]
 
 
+def training_objects(run: Run) -> int | None:
+    """The training objects a run drew: ``data/train_objects`` where its ``metrics.json`` records
+    it, else its ``n_objects`` (None for ``"all"`` of a run made before the count was recorded)."""
+    recorded = run.metrics.get("data/train_objects")
+    if recorded is not None:
+        return int(recorded)
+    return None if run.n_objects == ALL_OBJECTS else int(run.n_objects)
+
+
+PAPER_SIZE_SCALES = ("paper", "medium_paper")
+"""Scales on the paper-size datasets, whose PC-general ``"all"`` holds 3,048 training objects."""
+
+
 def _multires_gain_expected(run: Run) -> bool:
-    """Whether the run trains on ≥ :data:`MULTIRES_GAIN_FROM` objects; of ``"all"`` only the
-    ``paper`` scale's PC-general does (3,048; the paper scale's PC-band has 617, the ``cpu``
-    presets of the other scales 240)."""
-    if run.n_objects == ALL_OBJECTS:
-        return run.config.get("scale_name") == "paper" and run.dataset == "pc_general"
-    return int(run.n_objects) >= MULTIRES_GAIN_FROM
+    """Whether the run trains on ≥ :data:`MULTIRES_GAIN_FROM` objects (:func:`training_objects`;
+    a run without the record that trained on ``"all"`` does only on PC-general at a paper-size
+    scale: PC-band has 617 there, the ``cpu`` presets of the other scales 240)."""
+    n = training_objects(run)
+    if n is None:
+        return run.config.get("scale_name") in PAPER_SIZE_SCALES and run.dataset == "pc_general"
+    return n >= MULTIRES_GAIN_FROM
 
 
 GAIN_CLAIM = f"multi-res beats single-res from ~{MULTIRES_GAIN_FROM:,} objects (Fig. 12)"
@@ -396,7 +426,7 @@ def _clearance_objects_findings(groups: Sequence[Group]) -> list[Finding]:
             gain = _multires_gain_expected(pair["multires"][0])
             findings.append(compare(
                 "clearance_objects", GAIN_CLAIM if gain else NO_GAIN_CLAIM,
-                f"{dataset}, {_objects(n)}", "test/mse", *values.items(),
+                f"{dataset}, {_objects_of(pair['multires'][0])}", "test/mse", *values.items(),
                 "a < b" if gain else "a > b", "" if gain else NO_GAIN_NOTE))
     for dataset, arch in sorted({(g[0].dataset, g[0].arch) for g in groups}):
         mine = [g for g in groups if (g[0].dataset, g[0].arch) == (dataset, arch)]

@@ -1,9 +1,17 @@
 """``python eval.py task=placement``: last-tool placement heatmaps (paper Fig. 15)."""
 
 import numpy as np
+import pytest
 from eval_run import run_eval
 
-from cagelearn.evaluation.placement import placement_grid, rank_correlation, region_iou
+from cagelearn.evaluation.placement import (
+    PlacementTask,
+    best_mean_iou_threshold,
+    placement_grid,
+    rank_correlation,
+    region_iou,
+    region_scores,
+)
 from cagelearn.tools import ToolKind
 
 
@@ -30,6 +38,23 @@ def test_region_metrics_known_answers():
     assert rank_correlation(np.array([1.0, 2]), np.array([2.0, 1])) is None
 
 
+def test_a_relative_threshold_fits_heatmaps_whose_p_cage_levels_differ():
+    # two heatmaps that order their placements perfectly, at levels 10x apart
+    truths = [np.array([True, True, False, False, False])] * 2
+    scores = [np.array([0.5, 0.4, 0.1, 0.05, 0.0]), np.array([0.05, 0.04, 0.01, 0.005, 0.0])]
+    absolute = best_mean_iou_threshold(scores, truths)
+    assert np.mean([region_iou(s >= absolute, y) for s, y in zip(scores, truths, strict=True)]) < 1
+    relative = best_mean_iou_threshold([region_scores(s, "relative") for s in scores], truths)
+    assert relative == pytest.approx(0.8)  # the second-best placement's share of the best
+    assert all(region_iou(region_scores(s, "relative") >= relative, y) == 1
+               for s, y in zip(scores, truths, strict=True))
+    np.testing.assert_array_equal(region_scores(np.zeros(3), "relative"), np.zeros(3))
+    with pytest.raises(ValueError, match="threshold_mode must be one of"):
+        PlacementTask(threshold_mode="ratio")
+    with pytest.raises(ValueError, match=r"relative threshold must lie in \(0, 1\], got 2"):
+        PlacementTask(threshold=2.0, threshold_mode="relative")
+
+
 def test_placement_heatmaps(tmp_path, tiny_checkpoints):
     r = run_eval("placement", tmp_path, tiny_checkpoints, "task.grid=16", "task.n_objects=1",
                  "task.repeats=1")
@@ -40,3 +65,13 @@ def test_placement_heatmaps(tmp_path, tiny_checkpoints):
     assert row["iou"] is None or 0 <= row["iou"] <= 1
     assert row["heatmap_s"] > 0 and row["all_placements_s"] > 0
     assert (tmp_path / "placement.png").stat().st_size > 10_000
+    assert r["threshold_mode"] == "absolute"
+
+
+def test_placement_heatmaps_with_a_relative_threshold(tmp_path, tiny_checkpoints):
+    r = run_eval("placement", tmp_path, tiny_checkpoints, "task.grid=16", "task.n_objects=1",
+                 "task.repeats=1", "task.threshold_mode=relative", "task.tune_objects=1")
+    assert r["threshold_mode"] == "relative" and 0 < r["threshold"] <= 1
+    assert r["threshold_source"] == "val placements"
+    row = r["objects"][0]
+    assert row["pred_region"] >= 1  # the best placement is always in a relative region

@@ -7,14 +7,16 @@ membership and Q_cl; the grid labeller gives the ground truth. Placements whose 
 the object or a fixed tool, or leaves the workspace, are collisions (grey), judged
 geometrically and left out of every metric.
 
-The predicted region is ``p_cage >= threshold``; by default the threshold is the one with the
-best mean IoU on the heatmaps of ``tune_objects`` val objects, made the same way (a grid beside a
-partial cage is far richer in C_cage than the sampler's configurations, to which ``p_cage`` is
-calibrated). Metrics per object: IoU of the predicted and true C_cage regions, Spearman rank
-correlation of the clearance network's Q_cl with the true Q_cl inside the true region, AUROC
-of ``p_cage`` for the true region, and the wall time of one heatmap (placement grid + pipeline
-on the collision-free placements; also the pipeline on all ``grid^2`` placements), medians of
-``repeats``.
+The predicted region is ``p_cage >= threshold`` (``threshold_mode=absolute``) or
+``p_cage >= threshold * max p_cage`` over the heatmap's placements (``relative``: the
+placements nearly as likely caged as the heatmap's best, whatever the level of ``p_cage`` on
+that object); by default the threshold is the one with the best mean IoU on the heatmaps of
+``tune_objects`` val objects, made the same way (a grid beside a partial cage is far richer in
+C_cage than the sampler's configurations, to which ``p_cage`` is calibrated). Metrics per
+object: IoU of the predicted and true C_cage regions, Spearman rank correlation of the clearance
+network's Q_cl with the true Q_cl inside the true region, AUROC of ``p_cage`` for the true
+region, and the wall time of one heatmap (placement grid + pipeline on the collision-free
+placements; also the pipeline on all ``grid^2`` placements), medians of ``repeats``.
 """
 
 from __future__ import annotations
@@ -48,6 +50,16 @@ COLLISION_RGB = (0.62, 0.62, 0.62)
 OBJECT_DRAW_COLOUR = "#222222"
 LABEL_CHUNK = 512  # ground-truth labels per progress step
 MAX_BASE_TRIES = 20  # C_cage rows tried for a base configuration whose moved tool matters
+THRESHOLD_MODES = ("absolute", "relative")
+
+
+def region_scores(p_cage: NDArray[np.float64], mode: str) -> NDArray[np.float64]:
+    """What the region's threshold applies to: ``p_cage`` (``absolute``) or ``p_cage`` over its
+    maximum on the heatmap (``relative``; all zero stays zero)."""
+    if mode == "absolute" or p_cage.size == 0:
+        return p_cage
+    top = float(p_cage.max())
+    return p_cage / top if top > 0 else p_cage
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,12 +195,15 @@ class PlacementTask:
             placement grid beside a partial cage is in C_cage far more often than the sampler's
             configurations, so the natural-prevalence threshold would call too little caged).
         tune_objects: heatmaps (objects of ``tune_split``) that choose the threshold.
+        threshold_mode: ``absolute`` (the region is ``p_cage >= threshold``) or ``relative``
+            (``p_cage >= threshold * max p_cage`` on the heatmap; needs a given threshold in
+            (0, 1] or a ``tune_split``).
     """
 
     def __init__(
         self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float | None = None,
         repeats: int = 3, split: str = "test", tune_split: str | None = "val",
-        tune_objects: int = 6,
+        tune_objects: int = 6, threshold_mode: str = "absolute",
     ) -> None:
         if not isinstance(n_objects, int) or n_objects < 1:
             raise ValueError(f"n_objects must be a positive int, got {n_objects!r}")
@@ -201,6 +216,14 @@ class PlacementTask:
         if not isinstance(tune_objects, int) or tune_objects < 1:
             raise ValueError(f"tune_objects must be a positive int, got {tune_objects!r}")
         self.tune_split, self.tune_objects = tune_split, tune_objects
+        if threshold_mode not in THRESHOLD_MODES:
+            raise ValueError(f"threshold_mode must be one of {THRESHOLD_MODES}, got "
+                             f"{threshold_mode!r}")
+        if threshold_mode == "relative" and threshold is None and tune_split is None:
+            raise ValueError("threshold_mode='relative' needs a threshold or a tune_split")
+        if threshold_mode == "relative" and threshold is not None and not 0 < threshold <= 1:
+            raise ValueError(f"a relative threshold must lie in (0, 1], got {threshold!r}")
+        self.threshold_mode = threshold_mode
 
     def _partial(self, scene: ObjectScenes) -> NDArray[np.bool_]:
         """Rows of ``scene`` that are partial cages (C_cage, Q_cl > 0) of ``n_tools`` tools."""
@@ -223,7 +246,9 @@ class PlacementTask:
                 for scene in tqdm(scenes, desc=f"placement heatmaps ({split})", unit="object")]
 
     def run(self, context: EvalContext) -> dict[str, Any]:
-        pipe = context.pipeline(self.threshold)
+        relative = self.threshold_mode == "relative"
+        pipe = context.pipeline(None if relative else self.threshold)
+        threshold = self.threshold if self.threshold is not None else pipe.threshold
         rng = np.random.default_rng(context.seed)
         threshold_source = "given" if self.threshold is not None else "pipeline"
         if self.threshold is None and self.tune_split is not None:
@@ -235,13 +260,16 @@ class PlacementTask:
             if tune_scenes:
                 tuning = self._heatmaps(pipe, tune_scenes, np.random.default_rng(
                     [context.seed, 1]), self.tune_split)
-                pipe = pipe.with_threshold(best_mean_iou_threshold(
-                    [h.p_cage for h in tuning], [h.in_cage for h in tuning]))
+                threshold = best_mean_iou_threshold(
+                    [region_scores(h.p_cage, self.threshold_mode) for h in tuning],
+                    [h.in_cage for h in tuning])
+                if not relative:
+                    pipe = pipe.with_threshold(threshold)
                 threshold_source = f"{self.tune_split} placements"
         rows, panels = [], []
         test_scenes = self._scenes(context, self.split, self.n_objects)
         for heat in self._heatmaps(pipe, test_scenes, rng, self.split):
-            result, panel = self._one_object(pipe, heat)
+            result, panel = self._one_object(pipe, heat, threshold)
             rows.append(result)
             panels.append(panel)
         figure = placement_figure(panels)
@@ -257,7 +285,8 @@ class PlacementTask:
             "median_heatmap_s": float(np.median([r["heatmap_s"] for r in rows])),
             "median_all_placements_s": float(np.median([r["all_placements_s"] for r in rows])),
             "figure": FIGURE_FILE,
-            "threshold": pipe.threshold,
+            "threshold": threshold,
+            "threshold_mode": self.threshold_mode,
             "threshold_source": threshold_source,
         }
 
@@ -317,9 +346,10 @@ class PlacementTask:
                             np.array([lab.q_cl for lab in labels]))
 
     def _one_object(
-        self, pipe: CagePipeline, heat: HeatmapScene
+        self, pipe: CagePipeline, heat: HeatmapScene, threshold: float
     ) -> tuple[dict[str, Any], dict[str, Any]]:
-        """Metrics and figure panel of one object's heatmap at ``pipe.threshold``."""
+        """Metrics and figure panel of one object's heatmap, its region at ``threshold``
+        (applied to :func:`region_scores`)."""
         obj, grid, idx, p_cage, q_net = heat.scene.record.disks, heat.grid, heat.idx, \
             heat.p_cage, heat.q_net
         heatmap_s = median_seconds(
@@ -328,7 +358,8 @@ class PlacementTask:
         in_cage = heat.in_cage
         shape = grid.valid.shape
         maps = PlacementMaps(
-            pred_cage=_scatter(idx, p_cage >= pipe.threshold, shape, False),
+            pred_cage=_scatter(idx, region_scores(p_cage, self.threshold_mode) >= threshold,
+                               shape, False),
             pred_q=_scatter(idx, q_net, shape, np.nan),
             true_cage=_scatter(idx, in_cage, shape, False),
             true_q=_scatter(idx, heat.q_cl, shape, np.nan),

@@ -5,6 +5,8 @@ Gathers what the reproduction programme has finished (docs/results/reproduction.
 * every archived sweep (``sweeps.archive``: ``<runs>/sweep_<name>/<scale>``): its report is
   written to ``<out dir>/reproduction/<name>/`` and its findings (:mod:`.findings`) are grouped
   by the paper's claim, one table row per claim with the verdict of each context;
+* the object-count sweeps on the paper-size datasets (scale ``medium_paper``), in a section of
+  their own (their reports in ``<out dir>/reproduction/<name>-medium_paper/``);
 * the escape experiment (``task=escape_full``'s ``results.json``, copied into the results
   folder): Pearson r of escape time and Q_cl with its Fisher-z interval per object and escape
   test; the paper's claim (r < 0) holds where the interval lies below 0;

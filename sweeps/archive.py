@@ -143,6 +143,12 @@ def _check_same_config(name: str, job: Path, archived: Path) -> None:
                               f"than the archived {archived}: name another hydra.sweep.dir")
 
 
+def job_order(name: str) -> tuple[int, int, str]:
+    """Sort key of job folder names: numbered jobs (``0``, ``1``, ... ``10``) in number order,
+    then jobs named by their overrides (scale ``medium_paper``) in name order."""
+    return (0, int(name), "") if name.isdigit() else (1, 0, name)
+
+
 def sync(sweep_dir: str | Path, archive_dir: str | Path | None = None) -> SyncResult:
     """Archive the finished jobs of ``sweep_dir`` into ``archive_dir`` (default
     :func:`archive_dir_of`) and restore the archived ones it lacks (module docstring).
@@ -157,13 +163,13 @@ def sync(sweep_dir: str | Path, archive_dir: str | Path | None = None) -> SyncRe
     if not here and not kept:
         raise FileNotFoundError(f"no finished job in {sweep} nor in {archive}")
     result = SyncResult()
-    for name in sorted(here.keys() & kept.keys(), key=int):
+    for name in sorted(here.keys() & kept.keys(), key=job_order):
         _check_same(name, here[name], kept[name])
         result.unchanged.append(name)
-    for name in sorted(here.keys() - kept.keys(), key=int):
+    for name in sorted(here.keys() - kept.keys(), key=job_order):
         _copy_job(here[name], archive / name, reduce=True)
         result.archived.append(name)
-    for name in sorted(kept.keys() - here.keys(), key=int):
+    for name in sorted(kept.keys() - here.keys(), key=job_order):
         job = sweep / name
         _check_same_config(name, job, kept[name])
         _copy_job(kept[name], job, reduce=False)

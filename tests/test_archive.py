@@ -14,7 +14,7 @@ import pytest
 from cagelearn.datasets import SHIPPED_DATASETS
 from cagelearn.report.__main__ import write_report
 from cagelearn.report.runs import read_sweep
-from sweeps.archive import ArchiveConflict, archive_dir_of, main, sync
+from sweeps.archive import ArchiveConflict, archive_dir_of, job_order, main, sync
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,6 +41,12 @@ def finished_sweep(tmp_path_factory) -> Path:
 def test_archive_dir_follows_the_named_sweep_directory(tmp_path):
     assert archive_dir_of(tmp_path / "sweep_mask_objects" / "medium", tmp_path / "a") == (
         tmp_path / "a" / "sweep_mask_objects" / "medium")
+
+
+def test_jobs_sort_by_number_and_jobs_named_by_overrides_by_name():
+    names = ["10", "data.n_objects=1000,seed=1", "2", "data.n_objects=1000,seed=0", "0"]
+    assert sorted(names, key=job_order) == [
+        "0", "2", "10", "data.n_objects=1000,seed=0", "data.n_objects=1000,seed=1"]
 
 
 def test_archived_runs_restore_into_a_fresh_sweep_that_then_skips_them(finished_sweep,

@@ -25,7 +25,7 @@ MASK_OBJECTS_AUC_AP: dict[tuple[str, int | str], tuple[float, float]] = {
 
 MASK_OBJECTS_LARGEST: dict[str, int | str] = {"pc_general": 1000, "pc_band": "all"}
 """The key of the paper's largest training set per dataset in :data:`MASK_OBJECTS_AUC_AP` (1000 of
-PC-general's 3,048 objects; all 617 of PC-band's)."""
+PC-general's 3,049 objects; all 617 of PC-band's)."""
 
 CLEARANCE_OBJECTS_FINDINGS = (
     "Paper, Fig. 12 (no numbers in the text): the MSE falls quickly as training objects are "

@@ -353,7 +353,7 @@ def _sweep_section(names: Sequence[str], runs_dir: Path, results_dir: Path, scal
 
 
 PAPER_SIZE_INTRO = (
-    "The object-count sweeps again on the paper-size datasets (PC-general 3,811 objects, 3,048 "
+    "The object-count sweeps again on the paper-size datasets (PC-general 3,811 objects, 3,049 "
     "of them for training; PC-band 772, 617 for training) at the paper's counts 1 / 10 / 100 / "
     "1,000 / all, at the medium budget (`scale=medium_paper`: 5,000 steps of batch 100, 1 "
     "thread, early stopping). The multi-res gain is expected from 1,000 training objects "

@@ -160,7 +160,7 @@ def _objects(n: int | str) -> str:
 
 def _objects_of(run: Run) -> str:
     """:func:`_objects` of the run's ``n_objects``, with the count of ``"all"`` where recorded
-    (``"all (3,048) objects"``)."""
+    (``"all (3,049) objects"``)."""
     n = run.metrics.get("data/train_objects")
     if run.n_objects == ALL_OBJECTS and n is not None:
         return f"all ({int(n):,}) objects"
@@ -393,7 +393,7 @@ def training_objects(run: Run) -> int | None:
 
 
 PAPER_SIZE_SCALES = ("paper", "medium_paper")
-"""Scales on the paper-size datasets, whose PC-general ``"all"`` holds 3,048 training objects."""
+"""Scales on the paper-size datasets, whose PC-general ``"all"`` holds 3,049 training objects."""
 
 
 def _multires_gain_expected(run: Run) -> bool:

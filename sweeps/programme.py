@@ -8,7 +8,9 @@ For each sweep ``NAME`` (``conf/sweep/<NAME>.yaml``), from the repository root:
 1. ``python -m sweeps.archive`` restores its archived runs into
    ``<log dir>/multirun/sweep_<NAME>/<S>``, so that finished runs are skipped;
 2. ``python train.py -m +sweep=<NAME> scale=<S> seed=<seeds> hydra/launcher=joblib
-   hydra.launcher.n_jobs=<jobs> [OVERRIDE ...]`` trains the rest (a killed run resumes exactly);
+   hydra.launcher.n_jobs=<jobs> [OVERRIDE ...]`` trains the rest (a killed run resumes exactly;
+   at ``--scale medium_paper`` the object-count sweeps run one such multirun per dataset, with
+   its own object counts);
 3. the archive keeps every run that finished, also when the sweep failed or was stopped.
 
 The sweep runs in a process group of its own, and stopping the programme (Ctrl-C, SIGTERM, the

@@ -137,8 +137,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     The returned dict (also written to ``<paths.output_dir>/metrics.json`` by rank zero) holds the
     ``test/...`` metrics, ``monitor`` (the name of the monitored metric), ``best/<monitor>``
     (its best validation value), ``best_model_path``, ``global_step``, ``early_stopped``,
-    ``data/train_objects`` (the training objects it drew), the ``run/...`` record of what
-    decides the numbers (:func:`run_record`) and, with the ``throughput`` callback,
+    ``data/train_objects`` (the training objects it drew, where the data has objects), the
+    ``run/...`` record of what decides the numbers (:func:`run_record`) and, with the
+    ``throughput`` callback,
     ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``;
     ``perf/wall_s`` is the wall time of this start (the last part, for a resumed run). The mask
     task also writes the test F1 / accuracy curves to ``test_curves.json`` and, with
@@ -212,10 +213,12 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             "best_model_path": best_path,
             "global_step": trainer.global_step,
             "early_stopped": early_stopped,
-            "data/train_objects": data_summary["train"]["objects"],
             **record,
         }
     )
+    train_objects = data_summary.get("train", {}).get("objects")  # the VAE's data has none
+    if train_objects is not None:
+        metrics["data/train_objects"] = train_objects
     for callback in callbacks:
         if isinstance(callback, TrainingThroughput):
             metrics.update(callback.summary())

@@ -181,6 +181,7 @@ def test_limited_run_logs_to_tensorboard_and_resumes_exactly(tmp_path):
     hparams = yaml.safe_load((first / "tensorboard" / "hparams.yaml").read_text())
     assert hparams["run"]["run/num_threads"] == metrics["run/num_threads"]
     assert len(metrics["run/dataset_sha256"]) == 64 and metrics["early_stopped"] is False
+    assert metrics["data/train_objects"] == 4  # data.n_objects of TINY, as drawn
     # the headline ECE is the calibrated one at natural prevalence; every ECE says what it is
     assert metrics["calibration/ece"] == metrics["test/natural_ece_calibrated"]
     assert (metrics["calibration/ece_balanced_after_prior_shift"]

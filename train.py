@@ -139,8 +139,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     (its best validation value), ``best_model_path``, ``global_step``, ``early_stopped``,
     ``data/train_objects`` (the training objects it drew, where the data has objects), the
     ``run/...`` record of what decides the numbers (:func:`run_record`) and, with the
-    ``throughput`` callback,
-    ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``;
+    ``throughput`` callback, ``perf/train_samples_per_s`` and ``perf/data_wait_fraction``;
     ``perf/wall_s`` is the wall time of this start (the last part, for a resumed run). The mask
     task also writes the test F1 / accuracy curves to ``test_curves.json`` and, with
     ``calibrate``, its calibration (stored in the best checkpoint too, ``calibration.json``,

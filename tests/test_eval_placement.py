@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 from eval_run import run_eval
 
+from cagelearn.datasets import SHIPPED_DATASETS
+from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.placement import (
     PlacementTask,
     best_mean_iou_threshold,
@@ -53,6 +55,15 @@ def test_a_relative_threshold_fits_heatmaps_whose_p_cage_levels_differ():
         PlacementTask(threshold_mode="ratio")
     with pytest.raises(ValueError, match=r"relative threshold must lie in \(0, 1\], got 2"):
         PlacementTask(threshold=2.0, threshold_mode="relative")
+
+
+def test_a_relative_threshold_without_tuning_heatmaps_is_refused(tmp_path):
+    # the pipeline's own threshold is a p_cage level, which a fraction of the maximum is not
+    context = EvalContext(out_dir=tmp_path, seed=0, data_root=SHIPPED_DATASETS["pc_band"],
+                          mask_model="pretrained", clearance_model="pretrained", device="cpu")
+    task = PlacementTask(threshold_mode="relative", tune_split="holdout")
+    with pytest.raises(ValueError, match=r"'relative' needs tuning heatmaps.*no 'holdout'"):
+        task.run(context)
 
 
 def test_placement_heatmaps(tmp_path, tiny_checkpoints):

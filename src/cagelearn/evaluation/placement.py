@@ -255,6 +255,9 @@ class PlacementTask:
             try:
                 tune_scenes = self._scenes(context, self.tune_split, self.tune_objects)
             except ValueError as error:  # no partial cage to tune on: keep the pipeline's
+                if relative:  # the pipeline's threshold is a p_cage level, not a fraction
+                    raise ValueError(f"threshold_mode='relative' needs tuning heatmaps or a "
+                                     f"given threshold: {error}") from error
                 log.warning("placement threshold not tuned: %s", error)
                 tune_scenes = []
             if tune_scenes:

@@ -28,6 +28,7 @@ from cagelearn.report.seeds import (
     summarize,
     t_interval,
 )
+from cagelearn.report.sweep_plan import PAPER_SIZE_SCALE
 
 Cell = str | int | float | None
 Group = list[Run]
@@ -160,10 +161,10 @@ def _objects(n: int | str) -> str:
 
 def _objects_of(run: Run) -> str:
     """:func:`_objects` of the run's ``n_objects``, with the count of ``"all"`` where recorded
-    (``"all (3,049) objects"``)."""
-    n = run.metrics.get("data/train_objects")
+    (``"all (3,049) objects"``, :func:`training_objects`)."""
+    n = training_objects(run)
     if run.n_objects == ALL_OBJECTS and n is not None:
-        return f"all ({int(n):,}) objects"
+        return f"all ({n:,}) objects"
     return _objects(run.n_objects)
 
 
@@ -392,7 +393,7 @@ def training_objects(run: Run) -> int | None:
     return None if run.n_objects == ALL_OBJECTS else int(run.n_objects)
 
 
-PAPER_SIZE_SCALES = ("paper", "medium_paper")
+PAPER_SIZE_SCALES = ("paper", PAPER_SIZE_SCALE)
 """Scales on the paper-size datasets, whose PC-general ``"all"`` holds 3,049 training objects."""
 
 

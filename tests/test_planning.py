@@ -10,6 +10,7 @@ from cagelearn.acquisition.known import known_set
 from cagelearn.caging import label
 from cagelearn.data.store import DatasetStore
 from cagelearn.datasets import SHIPPED_DATASETS
+from cagelearn.geometry import clearance
 from cagelearn.planning import PlanBudget, TransferSource, plan_cages
 from cagelearn.planning.candidates import valid_configurations
 from cagelearn.planning.inputs import read_query
@@ -80,11 +81,12 @@ def test_every_certificate_rechecks_and_the_order_is_verified_quality(shipped):
                for p in result.proposals)
     stats = result.stats
     assert stats.n_sampled == 400 and stats.n_screened == stats.n_candidates
-    assert stats.n_verified <= SMALL.n_verify + SMALL.n_verify_formed + SMALL.refine_verify
+    assert stats.n_verified <= (SMALL.n_verify + SMALL.n_verify_formed + SMALL.n_verify_enclosed
+                                + SMALL.refine_verify)
     assert stats.n_label_calls == (stats.n_screened + stats.n_verified
                                    + stats.n_robustness_labels)
     assert {p.provenance.kind for p in result.proposals} <= {"sampled", "transferred", "refined",
-                                                             "formed"}
+                                                             "formed", "enclosed"}
 
 
 def test_same_seed_same_proposals_whatever_the_threads(shipped):
@@ -154,9 +156,10 @@ def test_time_limit_and_label_cap_stop_and_say_so(shipped):
     stats = capped.stats
     assert stats.stopped_by == "label_cap"
     assert stats.n_label_calls - stats.n_robustness_labels <= 150
-    # the first screen keeps n_verify + n_verify_formed labels of the cap for verification
-    assert 150 - 32 <= stats.n_screened <= 150 - stats.n_verified
-    assert 0 < stats.n_verified <= 32
+    # the first screen keeps n_verify + n_verify_formed + n_verify_enclosed labels of the cap
+    # for verification
+    assert 150 - 40 <= stats.n_screened <= 150 - stats.n_verified
+    assert 0 < stats.n_verified <= 40
 
 
 @pytest.mark.parametrize(("field", "value"), [("n_samples", -1), ("n_verify", 0),
@@ -380,7 +383,51 @@ def test_formations_put_tools_at_the_ends_and_concavities():
         assert min(per_tool) > 0.0 and max(per_tool) < 3.0  # the band reaches 14 units
 
 
-def test_a_long_thin_bar_gets_a_verified_cage_that_label_rechecks():
+def test_enclosures_box_the_bar_in_at_their_gaps():
+    """Along x, the bar's extent ends at the knobs (x = ±12.6, |y| <= 1.6); an end tool across
+    the axis at gap g touches a knob's tip at clearance g, and a side tool (long bar, its disks
+    within |x| <= 7.2, over the rod of radius 1) at gap g' has clearance g' + 0.6 (up to 0.005,
+    where its disks fall between the rod's): every enclosure's collision offset is
+    min(g, g' + 0.6)."""
+    from cagelearn.planning.formations import ENCLOSURE_GAPS, enclosures
+
+    bar, kinds = thin_bar(), default_tool_kinds()
+    configs = enclosures(bar, kinds)
+    per_gaps = len(kinds) * 3  # end kinds x (centred, shifted, staggered)
+    assert len(configs) == len(ENCLOSURE_GAPS) ** 2 * per_gaps
+    assert np.all(configs.n_tools == 4) and len(enclosures(bar, kinds, n_tools=(3,))) == 0
+    for k in range(len(configs)):
+        end_gap = ENCLOSURE_GAPS[k // (len(ENCLOSURE_GAPS) * per_gaps)]
+        side_gap = ENCLOSURE_GAPS[k // per_gaps % len(ENCLOSURE_GAPS)]
+        offset = clearance(bar, configs.tool_disks(k, kinds))
+        assert min(end_gap, side_gap + 0.6) - 1e-5 <= offset <= min(end_gap, side_gap + 0.6) + 5e-3
+
+
+def test_enclosures_turn_and_move_with_the_object():
+    from cagelearn.geometry import rotation_matrix
+    from cagelearn.planning.formations import enclosures
+
+    bar, kinds = thin_bar(), default_tool_kinds()
+    bar = np.vstack([bar, [[-11.0, 2.0, 1.5]]])  # a hook at one end: the axis has a side
+    turn, shift = np.radians(37.0), np.array([3.0, -2.0])
+    moved = bar.copy()
+    moved[:, :2] = bar[:, :2] @ rotation_matrix(turn).T + shift
+    here, there = enclosures(bar, kinds), enclosures(moved, kinds)
+    assert len(here) == len(there)
+
+    def as_set(disks: np.ndarray) -> np.ndarray:  # a bar's disks in either order
+        return disks[np.lexsort(np.round(disks.T, 3))]
+
+    for k in range(len(here)):
+        expected = here.tool_disks(k, kinds)
+        expected[:, :2] = expected[:, :2] @ rotation_matrix(turn).T + shift
+        np.testing.assert_allclose(as_set(there.tool_disks(k, kinds)), as_set(expected),
+                                   atol=1e-4)
+
+
+def test_a_long_thin_bar_gets_a_verified_robust_cage_that_label_rechecks():
+    """By default an enclosure cages the bar under every perturbed pose; without enclosures
+    the best cage survives fewer of them."""
     bar = thin_bar()
     result = plan_cages(bar, seed=0, n_proposals=3)
     best = result.best
@@ -389,13 +436,18 @@ def test_a_long_thin_bar_gets_a_verified_cage_that_label_rechecks():
                   n_theta=best.certificate.n_theta)
     assert again.in_cage and best.certificate.in_cage and not again.collision
     assert again.q_cl == best.certificate.q_cl and again.eps_col == best.certificate.eps_col
+    assert best.provenance.kind == "enclosed" and result.stats.n_enclosed > 0
+    assert best.robustness.fraction_in_cage == 1.0
+    without = plan_cages(bar, seed=0, n_proposals=3, budget=PlanBudget(n_verify_enclosed=0))
+    assert without.stats.n_enclosed == 0
+    assert without.best.robustness.fraction_in_cage < 1.0
 
 
 def test_rescue_rounds_refine_near_misses_when_no_cage_is_verified():
     """A sampling budget too small to verify a cage of the bar: without rescue rounds the plan
     ends with none; with them, refining the near misses finds one."""
-    common = {"n_samples": 120, "n_formations": 0, "transfer_objects": 0, "n_verify": 4,
-              "extra_sample_rounds": 0, "refine_rounds": 1}
+    common = {"n_samples": 120, "n_formations": 0, "n_verify_enclosed": 0, "transfer_objects": 0,
+              "n_verify": 4, "extra_sample_rounds": 0, "refine_rounds": 1}
     bar = thin_bar()
     without = plan_cages(bar, seed=1, budget=PlanBudget(rescue_rounds=0, **common),
                          robustness_poses=0)
@@ -438,12 +490,14 @@ def test_robust_proposals_keep_the_best_complete_cages_in_their_order():
 
 def test_a_finer_grid_proves_a_thin_near_miss_caged_and_label_rechecks_it():
     """The comb's near misses fall short of C_cage by less than the default grid's error bound;
-    without finer grids the plan ends with none, with them a finer grid proves a cage."""
+    without finer grids the plan ends with none, with them a finer grid proves a cage (no
+    enclosures, which cage the comb on the default grid)."""
     comb = read_query(Path("data/thin_parts/comb.json"), keep_units=True)
     without = plan_cages(comb.disks, a_e=comb.a_e, seed=0, robustness_poses=0,
-                         budget=PlanBudget(finer_grids=()))
+                         budget=PlanBudget(finer_grids=(), n_verify_enclosed=0))
     assert without.best is None and without.stats.finer_grids == 0
-    found = plan_cages(comb.disks, a_e=comb.a_e, seed=0, robustness_poses=0)
+    found = plan_cages(comb.disks, a_e=comb.a_e, seed=0, robustness_poses=0,
+                       budget=PlanBudget(n_verify_enclosed=0))
     best = found.best
     assert best is not None and found.stats.finer_grids >= 1, found.reason
     cert = best.certificate

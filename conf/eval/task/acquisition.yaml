@@ -32,6 +32,8 @@ budget:                      # cagelearn.planning.PlanBudget: counts, so a seed 
   transfer_cages: 10         # best cages taken from each
   n_verify: 24               # best-screened candidates verified at full resolution
   n_verify_formed: 8         # ... and best-screened formations, apart
+  n_verify_enclosed: 8       # ... and enclosures (4 tools boxing the query in, gaps 1-3 units),
+                             # the largest coarse margin first; 0: none made
   refine_rounds: 3           # most refinement rounds (each: perturb, screen, verify)
   refine_parents: 4
   refine_children: 16

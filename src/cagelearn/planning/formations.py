@@ -17,6 +17,13 @@ same point twice), a gap ``U(0, max_gap)`` units, and either lays the tool along
 (theta = tangent + normal noise of ``TURN_NOISE``) or, with probability ``P_RADIAL``, points it
 straight out (its near end at the gap). Invalid formations (collisions, outside the workspace)
 are dropped by the caller; the draws come from ``rng`` only.
+
+**Enclosures** (:func:`enclosures`) box the object in instead, with no draws: two tools of the
+longest kind laid along its principal axis, one on either side, and one tool across each end,
+each a fixed gap (:data:`ENCLOSURE_GAPS`) outside the object's extent in that frame. Cages
+placed against the object are often too tight for a pose error of a unit; a box with gaps of
+1.5-3 units stays a cage when the object moves, and it fits long thin parts, whose feature
+cages are the most fragile.
 """
 
 from __future__ import annotations
@@ -66,6 +73,20 @@ class Features:
     n_concave: int
 
 
+def principal_axis(obj: Disks) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The object's centre ``(2,)`` (:func:`object_centre`) and the unit vector ``(2,)`` of its
+    principal axis (area-weighted PCA of the disk centres), pointing to the side with the larger
+    third moment, so that the frame turns with the object."""
+    centre = object_centre(obj)
+    spread = obj[:, :2] - centre
+    weights = obj[:, 2] ** 2
+    _, vectors = np.linalg.eigh((spread * weights[:, None]).T @ spread)
+    axis = vectors[:, -1]
+    if float(weights @ (spread @ axis) ** 3) < 0:
+        axis = -axis
+    return centre, axis
+
+
 def features(obj: Disks) -> Features:
     """The feature points of the object ``obj`` (``(N, 3)`` disks); see the module docstring."""
     angles = np.linspace(0.0, 2 * np.pi, POINTS_PER_DISK, endpoint=False)
@@ -78,10 +99,8 @@ def features(obj: Disks) -> Features:
     on_boundary = np.all(inside >= obj[None, :, 2] - 1e-9, axis=1)
     points, normals = points[on_boundary], normals[on_boundary]
 
-    centre = object_centre(obj)
-    spread = obj[:, :2] - centre
-    _, vectors = np.linalg.eigh((spread * obj[:, 2:3] ** 2).T @ spread)
-    along = (points - centre) @ vectors[:, -1]
+    centre, axis = principal_axis(obj)
+    along = (points - centre) @ axis
     half = np.abs(along).max()
     end = np.abs(along) >= (1.0 - END_FRACTION) * half
 
@@ -117,4 +136,54 @@ def formations(obj: Disks, kinds: Sequence[ToolKind], n: int, rng: np.random.Gen
             theta = np.arctan2(normal[1], normal[0]) + (0.0 if radial else np.pi / 2)
             poses[row, slot, :2] = feats.points[anchor] + out * normal
             poses[row, slot, 2] = theta + rng.normal(0.0, TURN_NOISE)
+    return Configurations(kind_ids, normalize_theta(poses.astype(np.float32)))
+
+
+ENCLOSURE_GAPS: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0)
+"""Gaps (units) between an enclosure's tools and the object's extent, tried for the end tools
+and the side tools independently."""
+ENCLOSURE_SHIFTS: tuple[float, ...] = (0.0, 0.25)
+"""Offsets of the side tools along the axis, as fractions of the object's half length: both
+towards one end, or (staggered) towards opposite ends."""
+
+
+def enclosures(obj: Disks, kinds: Sequence[ToolKind], n_tools: Sequence[int] = (3, 4)
+               ) -> Configurations:
+    """Every enclosure of ``obj`` (module docstring): for each end gap and side gap of
+    :data:`ENCLOSURE_GAPS`, each kind of the end tools and each side offset of
+    :data:`ENCLOSURE_SHIFTS` (staggered or not), four tools in the object's principal frame.
+    Empty unless ``n_tools`` allows 4 tools. Not yet checked for collisions (the gaps keep
+    them off the object; the workspace may not hold them)."""
+    if 4 not in n_tools:
+        return Configurations(np.empty((0, MAX_TOOLS), np.int8),
+                              np.empty((0, MAX_TOOLS, 3), np.float32))
+    centre, axis = principal_axis(obj)
+    normal = np.array([-axis[1], axis[0]])
+    along, across = (obj[:, :2] - centre) @ axis, (obj[:, :2] - centre) @ normal
+    low, high = float((along - obj[:, 2]).min()), float((along + obj[:, 2]).max())
+    bottom, top = float((across - obj[:, 2]).min()), float((across + obj[:, 2]).max())
+    middle, half = (low + high) / 2, (high - low) / 2
+    heading = float(np.arctan2(axis[1], axis[0]))
+    side = max(range(len(kinds)), key=lambda k: (kinds[k].length, -k))
+    side_r = kinds[side].diameter / 2
+    offsets = [(0.0, 0.0)] + [(f, g) for f in ENCLOSURE_SHIFTS if f > 0 for g in (f, -f)]
+    rows = []
+    for end_gap in ENCLOSURE_GAPS:
+        for side_gap in ENCLOSURE_GAPS:
+            for end in range(len(kinds)):
+                end_r = kinds[end].diameter / 2
+                for top_shift, bottom_shift in offsets:
+                    rows.append([
+                        (end, high + end_gap + end_r, (bottom + top) / 2, np.pi / 2),
+                        (end, low - end_gap - end_r, (bottom + top) / 2, np.pi / 2),
+                        (side, middle + top_shift * half, top + side_gap + side_r, 0.0),
+                        (side, middle + bottom_shift * half, bottom - side_gap - side_r, 0.0),
+                    ])
+    kind_ids = np.full((len(rows), MAX_TOOLS), -1, dtype=np.int8)
+    poses = np.zeros((len(rows), MAX_TOOLS, 3), dtype=np.float64)
+    for row, tools in enumerate(rows):
+        for slot, (kind, a, b, turn) in enumerate(tools):
+            kind_ids[row, slot] = kind
+            poses[row, slot, :2] = centre + a * axis + b * normal
+            poses[row, slot, 2] = heading + turn
     return Configurations(kind_ids, normalize_theta(poses.astype(np.float32)))

@@ -60,7 +60,7 @@ from cagelearn.planning.candidates import (
     radial_moves,
     valid_configurations,
 )
-from cagelearn.planning.formations import formations, object_centre
+from cagelearn.planning.formations import enclosures, formations, object_centre
 from cagelearn.planning.holding import (
     DEFAULT_HOLD_BUDGET,
     DEFAULT_HOLD_TOP,
@@ -128,6 +128,11 @@ class PlanBudget:
         n_verify: best-screened candidates (not formations) verified at full resolution.
         n_verify_formed: best-screened formations verified at full resolution (apart, so that
             tight formations, which screen well, do not crowd the samples out).
+        n_verify_enclosed: enclosures (four tools boxing the query in,
+            :func:`~cagelearn.planning.formations.enclosures`) verified at full resolution,
+            those with the largest coarse margin ``eps_col - q_cl`` first (the best-screened
+            with the networks' screen); with robust ranking every verified enclosure cage is
+            measured under the poses. 0: no enclosures are made.
         refine_rounds: most refinement rounds.
         refine_parents: best verified cages perturbed each round.
         refine_children: perturbations per parent and round.
@@ -179,6 +184,7 @@ class PlanBudget:
     transfer_cages: int = 10
     n_verify: int = 24
     n_verify_formed: int = 8
+    n_verify_enclosed: int = 8
     refine_rounds: int = 3
     refine_parents: int = 4
     refine_children: int = 16
@@ -204,7 +210,8 @@ class PlanBudget:
                 raise ValueError(f"budget finer_grids must hold factors > 1, got {factor!r}")
         for name in ("n_samples", "n_formations", "transfer_objects", "transfer_cages",
                      "refine_rounds", "extra_sample_rounds", "rescue_rounds",
-                     "robust_screen", "robust_rounds", "n_verify_formed", "gate_rounds"):
+                     "robust_screen", "robust_rounds", "n_verify_formed", "n_verify_enclosed",
+                     "gate_rounds"):
             _check_count(name, getattr(self, name), minimum=0)
         for name in ("n_verify", "refine_parents", "refine_children", "refine_verify",
                      "robust_candidates", "robust_verify", "gate_parents", "gate_verify"):
@@ -355,6 +362,23 @@ class _Search:
         added = self.add(configs, [Provenance("formed")] * len(configs))
         self.stats.n_formed += len(added)
         return added
+
+    def enclose(self, n_tools: Sequence[int]) -> NDArray[np.int64]:
+        """Pool the valid enclosures of the query; returns their indices."""
+        configs = enclosures(self.obj, self.kinds, n_tools)
+        added = self.add(configs, [Provenance("enclosed")] * len(configs))
+        self.stats.n_enclosed += len(added)
+        return added
+
+    def widest(self, indices: NDArray[np.int64], n: int) -> list[int]:
+        """Up to ``n`` of ``indices`` that passed the screen, the largest coarse margin
+        ``eps_col - q_cl`` first (the room a pose error has); best-screened first with the
+        networks' screen, which gives no margin."""
+        if self.coarse is None:
+            return self.screened_best(indices, n)
+        ranked = [int(i) for i in indices if int(i) in self.screen_score]
+        ranked.sort(key=lambda i: (self.screen_score[i][1], i))
+        return ranked[:n]
 
     def predict(self, indices: Sequence[int]) -> None:
         """The pipeline's predictions for those of ``indices`` it has not scored yet."""
@@ -750,6 +774,7 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
             search.sample([seed, 0], n_tools, a_e)
         if b.n_formations:
             search.form([seed, 3], n_tools)
+        enclosed = search.enclose(n_tools) if b.n_verify_enclosed else np.empty(0, np.int64)
         if source is not None and b.transfer_objects and b.transfer_cages:
             configs, prov = source.candidates(search.obj, search.kinds, b.transfer_objects,
                                               b.transfer_cages, object_centre(search.obj))
@@ -761,13 +786,15 @@ def _search(search: _Search, source: TransferSource | None, n_tools: Sequence[in
         mark = search.elapsed()
         search.stage("screen")
         everything = np.arange(len(search.pool), dtype=np.int64)
-        search.score(everything, reserve=b.n_verify + b.n_verify_formed)
+        search.score(everything, reserve=b.n_verify + b.n_verify_formed + b.n_verify_enclosed)
         seconds["screen"] = search.elapsed() - mark
         mark = search.elapsed()
         search.stage("verify")
-        formed = np.array([p.kind == "formed" for p in search.pool.provenance], dtype=bool)
-        search.verify(search.screened_best(everything[~formed], b.n_verify)
-                      + search.screened_best(everything[formed], b.n_verify_formed))
+        kind = np.array([p.kind for p in search.pool.provenance])
+        search.verify(search.screened_best(everything[(kind != "formed") & (kind != "enclosed")],
+                                           b.n_verify)
+                      + search.screened_best(everything[kind == "formed"], b.n_verify_formed)
+                      + search.widest(enclosed, b.n_verify_enclosed))
         for extra in range(1, b.extra_sample_rounds + 1):
             if search.caged() or not b.n_samples:
                 break
@@ -813,8 +840,9 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
     if robust:
         b = search.budget
         ranked = search.distinct(search.caged(), max_shift)
-        search.measure(ranked[: max(n_proposals, b.robust_candidates)], poses, max_shift,
-                       max_turn)
+        enclosed = [i for i in search.caged() if search.pool.provenance[i].kind == "enclosed"]
+        search.measure(list(dict.fromkeys(ranked[: max(n_proposals, b.robust_candidates)]
+                                          + enclosed)), poses, max_shift, max_turn)
         try:
             if not search.holds_everywhere():
                 unmeasured = [i for i in search.screened_best(np.arange(len(search.pool)),

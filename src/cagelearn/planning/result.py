@@ -19,10 +19,11 @@ from cagelearn.simulation.hold import HoldRate
 WEAK_HOLD_RATE: float = 0.5
 """A shaken proposal holding in fewer than this fraction of its trials is flagged weak."""
 
-PROVENANCE_KINDS = ("sampled", "transferred", "refined", "formed", "edited")
+PROVENANCE_KINDS = ("sampled", "transferred", "refined", "formed", "enclosed", "edited")
 """Where a candidate came from: PC-band sampling around the query, a known object's cage
 transferred to it, a perturbation of an earlier candidate, a formation placed at the query's
-ends and concavities (:mod:`cagelearn.planning.formations`), or tools placed by hand in the cage
+ends and concavities (:mod:`cagelearn.planning.formations`), an enclosure boxing the query in
+(:func:`cagelearn.planning.formations.enclosures`), or tools placed by hand in the cage
 studio (:mod:`cagelearn.studio`; never made by the planner)."""
 
 
@@ -214,8 +215,8 @@ class PlanStats:
     """The planner's accounts (counts are deterministic under a seed; times are not).
 
     Attributes:
-        n_candidates: candidates made (sampled + formed + transferred + refined).
-        n_sampled, n_formed, n_transferred, n_refined: by origin.
+        n_candidates: candidates made (sampled + formed + enclosed + transferred + refined).
+        n_sampled, n_formed, n_enclosed, n_transferred, n_refined: by origin.
         n_screened: candidates scored by the screen (coarse labeller or networks).
         n_network_scored: candidates the pipeline scored.
         n_robust_screened: candidates coarse-labelled under the perturbed poses.
@@ -242,6 +243,7 @@ class PlanStats:
     n_transferred: int = 0
     n_refined: int = 0
     n_formed: int = 0
+    n_enclosed: int = 0
     n_screened: int = 0
     n_network_scored: int = 0
     n_robust_screened: int = 0

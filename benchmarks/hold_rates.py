@@ -7,7 +7,9 @@ Per held-out set (``--sets``, as in ``benchmarks.planner``: ``shipped``, ``cpu``
 median top-1 hold rate, the share of top 1s flagged weak, the median top-1 Q_cl and the median
 seconds (planning and shaking). The control: ``--controls`` PC-band configurations per object
 that are collision-free and **not** in C_cage, shaken alike; their mean hold rate and the share
-holding in <= 10 % of trials. Results: ``--out``/hold_rates.json and .md.
+holding in <= 10 % of trials. Results: ``--out``/hold_rates.json and .md, and per set
+``<set>_top1.png``: every object's top 1 with the object at the perturbed poses it was measured
+under (faint).
 """
 
 from __future__ import annotations
@@ -22,15 +24,22 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from benchmarks.planner import targets
+from benchmarks.planner import Target, targets
 from cagelearn.acquisition.known import known_set
 from cagelearn.caging import label_batch
 from cagelearn.planning import PlanBudget, TransferSource, plan_cages
+from cagelearn.planning.formations import object_centre
 from cagelearn.planning.holding import (
     DEFAULT_HOLD_BUDGET,
     DEFAULT_HOLD_TOP,
     DEFAULT_HOLD_TRIALS,
     HOLD_PARAMS,
+)
+from cagelearn.planning.robustness import (
+    DEFAULT_POSES,
+    DEFAULT_SHIFT,
+    DEFAULT_TURN_DEG,
+    object_poses,
 )
 from cagelearn.sampling import sample_configurations
 from cagelearn.simulation import hold_rate
@@ -49,6 +58,40 @@ def open_controls(disks: np.ndarray, a_e: float, kinds: Any, n: int, rng: np.ran
             if not lab.in_cage and not lab.collision][:n]
 
 
+def top1_figure(objects: list[Target], rows: list[dict[str, Any]], seed: int, out: Path,
+                per_row: int = 7) -> Path:
+    """A gallery of each object's top 1 (tools green), the object drawn at its nominal pose
+    and, faintly, at the planner's perturbed poses (the same seeded draws)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cagelearn.geometry import rotation_matrix
+    from cagelearn.plotting.io import save_figure
+    from cagelearn.plotting.scene import OBJECT_COLOUR, draw_disks, draw_scene
+
+    poses = object_poses(DEFAULT_POSES, DEFAULT_SHIFT, np.radians(DEFAULT_TURN_DEG),
+                         np.random.default_rng([seed, 2]))
+    n_rows = int(np.ceil(len(objects) / per_row))
+    fig, axes = plt.subplots(n_rows, per_row, figsize=(per_row * 1.6, n_rows * 1.8))
+    for ax in np.atleast_1d(axes).flat:
+        ax.axis("off")
+    for ax, target, row in zip(np.atleast_1d(axes).flat, objects, rows, strict=False):
+        ax.axis("on")
+        centre = object_centre(target.disks)
+        for dx, dy, turn in poses:
+            moved = target.disks.copy()
+            moved[:, :2] = (moved[:, :2] - centre) @ rotation_matrix(turn).T + centre + (dx, dy)
+            draw_disks(ax, moved, OBJECT_COLOUR, alpha=0.08)
+        tools = np.asarray(row["tool_disks"]) if row["found"] else None
+        hold = "" if row.get("hold_rate") is None else f", hold {row['hold_rate']:.1f}"
+        caption = (f"{row['id']}\nrobust {row['robust_fraction']:.2f}{hold}, "
+                   f"{row['provenance']}" if row["found"] else f"{row['id']}\nno cage")
+        draw_scene(ax, target.disks, tools, title=caption)
+    return save_figure(fig, out, dpi=110, pad=0.3)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", nargs="+", default=["shipped", "real", "thin"])
@@ -63,6 +106,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--gate-rounds", type=int, default=None,
                         help="the budget's gate_rounds (0: no gate closing; default: the "
                              "planner's)")
+    parser.add_argument("--enclosed", type=int, default=None,
+                        help="the budget's n_verify_enclosed (0: no enclosures; default: the "
+                             "planner's)")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/hold_rates"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -72,6 +118,8 @@ def main(argv: list[str] | None = None) -> None:
         changes["finer_grids"] = tuple(args.finer_grids)
     if args.gate_rounds is not None:
         changes["gate_rounds"] = args.gate_rounds
+    if args.enclosed is not None:
+        changes["n_verify_enclosed"] = args.enclosed
     budget = PlanBudget(**changes)
     for name in args.sets:
         objects, store = targets(name, args.max_objects)
@@ -103,9 +151,14 @@ def main(argv: list[str] | None = None) -> None:
                 "seconds": seconds, "seconds_hold": plan.stats.seconds.get("hold", 0.0),
                 "cells_per_radius": plan.resolution["cells_per_radius"],
                 "complete": bool(best is not None and best.certificate.complete_cage),
+                "provenance": best.provenance.kind if best is not None else None,
+                "robust_collisions": (best.robustness.n_collision
+                                      if best is not None and best.robustness else None),
                 "gate_rounds": plan.stats.gate_rounds,
                 "controls_hold": controls,
+                "tool_disks": best.tool_disks.tolist() if best is not None else None,
             })
+        top1_figure(objects, rows, args.seed, args.out / f"{name}_top1.png")
         found = [r for r in rows if r["found"]]
         controls = [c for r in rows for c in r["controls_hold"]]
         results[name] = {

@@ -1,12 +1,14 @@
 """Search, then verify: partial cages for any object (docs/planning.md).
 
 1. **Candidates**: PC-band configurations sampled around the query itself, formations with
-   every tool just outside one of its ends or concavities (:mod:`.formations`), and (given
-   known objects) the best cages of the closest known objects transferred onto it, as they are
-   and rescaled to its size. Every candidate obeys the sampler's rules.
+   every tool just outside one of its ends or concavities (:mod:`.formations`), enclosures
+   (four tools boxing it in at gaps of 1-3 units, room for a pose error) and (given known
+   objects) the best cages of the closest known objects transferred onto it, as they are and
+   rescaled to its size. Every candidate obeys the sampler's rules.
 2. **Screen**: the grid labeller at a coarse grid (``screen="coarse"``) or the networks
    (``screen="networks"``, needs a pipeline) score every candidate.
-3. **Verify**: the best-screened candidates are labelled at the full resolution; only these
+3. **Verify**: the best-screened candidates (apart: formations, and the enclosures with the
+   largest coarse margin) are labelled at the full resolution; only these
    labels are ever shown, as each proposal's certificate. While none is in C_cage, more
    configurations are sampled, screened and verified (``extra_sample_rounds``).
 4. **Refine**: the best verified cages are perturbed (one tool moved per child: random steps,

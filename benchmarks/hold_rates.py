@@ -61,7 +61,8 @@ def open_controls(disks: np.ndarray, a_e: float, kinds: Any, n: int, rng: np.ran
 def top1_figure(objects: list[Target], rows: list[dict[str, Any]], seed: int, out: Path,
                 per_row: int = 7) -> Path:
     """A gallery of each object's top 1 (tools green), the object drawn at its nominal pose
-    and, faintly, at the planner's perturbed poses (the same seeded draws)."""
+    and, faintly, at the planner's perturbed poses (the same seeded draws), each panel zoomed
+    to the object and its tools."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -88,7 +89,9 @@ def top1_figure(objects: list[Target], rows: list[dict[str, Any]], seed: int, ou
         hold = "" if row.get("hold_rate") is None else f", hold {row['hold_rate']:.1f}"
         caption = (f"{row['id']}\nrobust {row['robust_fraction']:.2f}{hold}, "
                    f"{row['provenance']}" if row["found"] else f"{row['id']}\nno cage")
-        draw_scene(ax, target.disks, tools, title=caption)
+        shown = target.disks if tools is None else np.vstack([target.disks, tools])
+        reach = float(np.max(np.abs(shown[:, :2]) + shown[:, 2:3])) + DEFAULT_SHIFT + 1.0
+        draw_scene(ax, target.disks, tools, title=caption, half=reach)
     return save_figure(fig, out, dpi=110, pad=0.3)
 
 

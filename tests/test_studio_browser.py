@@ -7,6 +7,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cagelearn.planning.schema import validate_proposals
@@ -61,12 +62,20 @@ def test_an_upload_plans_and_draws_a_verified_proposal(page):
 
 
 def test_dragging_a_tool_changes_the_shown_qcl_and_p_cage(page):
+    """Tool 0 dragged 12 units straight away from the object opens the verified cage: the
+    labeller's Q_cl and the network's p_cage both change."""
     before = text(page, "#label-qcl"), text(page, "#net-pcage")
     n = page.evaluate("window.studio.latency.length")
     x, y = page.evaluate("window.studio.toolCanvasCenter(0)")
+    cx, cy = page.evaluate("""(() => { const d = window.studio.object.disks;
+        const m = (k) => d.reduce((s, v) => s + v[k], 0) / d.length;
+        return window.studio.pagePoint(m(0), m(1)); })()""")
+    per_unit = (page.evaluate("window.studio.pagePoint(1, 0)[0]")
+                - page.evaluate("window.studio.pagePoint(0, 0)[0]"))
+    away = np.array([x - cx, y - cy]) / np.hypot(x - cx, y - cy) * 12.0 * per_unit
     page.mouse.move(x, y)
     page.mouse.down()
-    page.mouse.move(x + 40, y + 25, steps=6)
+    page.mouse.move(x + away[0], y + away[1], steps=6)
     page.mouse.up()
     page.wait_for_function(f"window.studio.latency.length >= {n + 2}", timeout=30_000)
     after = text(page, "#label-qcl"), text(page, "#net-pcage")

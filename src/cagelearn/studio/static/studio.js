@@ -29,10 +29,11 @@ function formationBody() {
   return { tool_kinds: S.formation.map((t) => t.kind),
            tool_poses: S.formation.map((t) => [t.x, t.y, t.theta]) };
 }
-S.toolCanvasCenter = (i) => {  // for tests: the tool's centre in page pixels
-  const r = canvas.getBoundingClientRect(), [cx, cy] = toCanvas(S.formation[i].x, S.formation[i].y);
+S.pagePoint = (x, y) => {  // for tests: a workspace point in page pixels
+  const r = canvas.getBoundingClientRect(), [cx, cy] = toCanvas(x, y);
   return [r.left + cx * r.width / canvas.width, r.top + cy * r.height / canvas.height];
 };
+S.toolCanvasCenter = (i) => S.pagePoint(S.formation[i].x, S.formation[i].y);
 
 // --- server ---------------------------------------------------------------------------------
 async function api(path, opts = {}) {

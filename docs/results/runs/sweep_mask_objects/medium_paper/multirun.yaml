@@ -1,0 +1,1 @@
+# the jobs of a train.py multirun (sweeps.archive)

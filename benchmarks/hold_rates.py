@@ -35,12 +35,7 @@ from cagelearn.planning.holding import (
     DEFAULT_HOLD_TRIALS,
     HOLD_PARAMS,
 )
-from cagelearn.planning.robustness import (
-    DEFAULT_POSES,
-    DEFAULT_SHIFT,
-    DEFAULT_TURN_DEG,
-    object_poses,
-)
+from cagelearn.planning.robustness import DEFAULT_SHIFT, planner_poses
 from cagelearn.sampling import sample_configurations
 from cagelearn.simulation import hold_rate
 from cagelearn.tools import tool_disks_per_tool
@@ -72,8 +67,7 @@ def top1_figure(objects: list[Target], rows: list[dict[str, Any]], seed: int, ou
     from cagelearn.plotting.io import save_figure
     from cagelearn.plotting.scene import OBJECT_COLOUR, draw_disks, draw_scene
 
-    poses = object_poses(DEFAULT_POSES, DEFAULT_SHIFT, np.radians(DEFAULT_TURN_DEG),
-                         np.random.default_rng([seed, 2]))
+    poses = planner_poses(seed)
     n_rows = int(np.ceil(len(objects) / per_row))
     fig, axes = plt.subplots(n_rows, per_row, figsize=(per_row * 1.6, n_rows * 1.8))
     for ax in np.atleast_1d(axes).flat:

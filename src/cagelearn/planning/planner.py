@@ -87,7 +87,7 @@ from cagelearn.planning.robustness import (
     DEFAULT_POSES,
     DEFAULT_SHIFT,
     DEFAULT_TURN_DEG,
-    object_poses,
+    planner_poses,
     robustness_of_many,
     tools_seen_from,
 )
@@ -837,12 +837,13 @@ def _proposals(search: _Search, n_proposals: int, seed: int, rank_by: str,
     the first ``budget.robust_candidates`` (at least ``n_proposals``) measured, refined for
     robustness (``budget.robust_rounds``), ranked by their worst case, the first
     ``n_proposals`` distinct ones kept."""
-    poses = object_poses(robustness_poses, max_shift, max_turn, np.random.default_rng([seed, 2]))
+    poses = planner_poses(seed, robustness_poses, max_shift, max_turn)
     robust = rank_by == "robust" and robustness_poses > 0
     if robust:
         b = search.budget
-        ranked = search.distinct(search.caged(), max_shift)
-        enclosed = [i for i in search.caged() if search.pool.provenance[i].kind == "enclosed"]
+        cages = search.caged()
+        ranked = search.distinct(cages, max_shift)
+        enclosed = [i for i in cages if search.pool.provenance[i].kind == "enclosed"]
         search.measure(list(dict.fromkeys(ranked[: max(n_proposals, b.robust_candidates)]
                                           + enclosed)), poses, max_shift, max_turn)
         try:

@@ -34,6 +34,13 @@ def object_poses(n_poses: int, max_shift: float, max_turn: float, rng: np.random
     ])
 
 
+def planner_poses(seed: int, n_poses: int = DEFAULT_POSES, max_shift: float = DEFAULT_SHIFT,
+                  max_turn: float = np.radians(DEFAULT_TURN_DEG)) -> NDArray[np.float64]:
+    """The perturbed poses ``(n_poses, 3)`` a plan of seed ``seed`` measures its cages under
+    (:func:`object_poses` drawn from the planner's stream ``[seed, 2]``)."""
+    return object_poses(n_poses, max_shift, max_turn, np.random.default_rng([seed, 2]))
+
+
 def tools_seen_from(tool_disks: Disks, pose: NDArray[np.float64],
                     centre: NDArray[np.float64] | None = None) -> Disks:
     """The tools ``(M, 3)`` in the frame of the object turned by ``pose[2]`` about ``centre``

@@ -20,10 +20,9 @@ from cagelearn.planning.formations import object_centre
 from cagelearn.planning.labelling import ThreadedLabeller
 from cagelearn.planning.result import NetworkScore, Proposal, Provenance
 from cagelearn.planning.robustness import (
-    DEFAULT_POSES,
     DEFAULT_SHIFT,
     DEFAULT_TURN_DEG,
-    object_poses,
+    planner_poses,
     robustness_of_many,
 )
 from cagelearn.sampling import MAX_TOOLS
@@ -95,8 +94,7 @@ def edited_proposal(resources: Resources, labeller: ThreadedLabeller, object_dis
     cert = labeller.certificate(labeller.grid.label(formation.disks))
     if not cert.in_cage:
         return None
-    poses = object_poses(DEFAULT_POSES, DEFAULT_SHIFT, math.radians(DEFAULT_TURN_DEG),
-                         np.random.default_rng([seed, 2]))
+    poses = planner_poses(seed)
     rob = robustness_of_many(labeller, [formation.disks], poses, DEFAULT_SHIFT,
                              math.radians(DEFAULT_TURN_DEG), object_centre(object_disks))[0]
     net = network_figures(resources, object_disks, formation)

@@ -58,12 +58,17 @@ _DELTA_REL: float = 1e-9
 """Certification margin ``delta`` relative to the scene's scale (rounding errors are ~1e-15)."""
 
 
+HEAP_SHIFT: int = 3
+"""The heaps are ``2 ** HEAP_SHIFT``-ary (8): a pop's sift-down takes a third of a binary heap's
+levels, each a scan of 8 adjacent children (1.2x on the pops of pockets, docs/labelling.md)."""
+
+
 @numba.njit(cache=True, nogil=True, inline="always")
 def _push(prio, key, aux, n, p, kk, a) -> None:
     """Insert ``(p, kk, a)`` into a max-heap by ``prio`` of ``n`` entries (room for one more)."""
     i = n
     while i > 0:
-        parent = (i - 1) >> 1
+        parent = (i - 1) >> HEAP_SHIFT
         if prio[parent] >= p:
             break
         prio[i], key[i], aux[i] = prio[parent], key[parent], aux[parent]
@@ -78,14 +83,16 @@ def _pop(prio, key, aux, n) -> None:
     p, kk, a = prio[n], key[n], aux[n]
     i = 0
     while True:
-        child = 2 * i + 1
-        if child >= n:
+        first = (i << HEAP_SHIFT) + 1
+        if first >= n:
             break
-        if child + 1 < n and prio[child + 1] > prio[child]:
-            child += 1
-        if prio[child] <= p:
+        child, top = first, prio[first]
+        for c in range(first + 1, min(first + (1 << HEAP_SHIFT), n)):
+            if prio[c] > top:
+                child, top = c, prio[c]
+        if top <= p:
             break
-        prio[i], key[i], aux[i] = prio[child], key[child], aux[child]
+        prio[i], key[i], aux[i] = top, key[child], aux[child]
         i = child
     prio[i], key[i], aux[i] = p, kk, a
 

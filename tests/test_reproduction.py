@@ -12,10 +12,12 @@ from cagelearn.report.reproduction import (
     SUPERSEDED,
     acquisition_rows,
     build,
+    compute_text,
     escape_rows,
     vae_sweep_rows,
     verdict_of,
 )
+from cagelearn.report.runs import read_sweep
 from cagelearn.report.sweeps import CAGE_RATIO_CLAIM
 
 
@@ -63,6 +65,17 @@ def test_page_gathers_sweep_escape_and_acquisition_verdicts(tmp_path):
     assert "[cage_ratio](reproduction/cage_ratio/cage_ratio.md)" in page
     assert any("sweep `mask_objects`" in m for m in summary["missing"])
     assert any("`acquisition`" in m for m in summary["missing"])
+
+
+def test_compute_counts_runs_at_added_seeds_apart_from_the_plan(tmp_path):
+    sweep = tmp_path / "sweep"
+    for job, seed in enumerate((0, 1, 2, 3, 4)):
+        write_job(sweep / str(job), seed, "multires", 0.1, 0.05)
+    (sweep / "multirun.yaml").write_text("{}")
+    runs, _ = read_sweep(sweep)
+    assert compute_text(runs, 24) == (
+        "3 of 24 runs + 2 at added seeds 3, 4, 0.8 run-hours at 1 thread(s)")
+    assert compute_text(runs[:3], 24) == "3 of 24 runs, 0.5 run-hours at 1 thread(s)"
 
 
 def test_acquisition_rows_read_paired_differences_either_way():

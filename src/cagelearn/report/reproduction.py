@@ -45,6 +45,7 @@ from cagelearn.report.runs import Run, read_sweep
 from cagelearn.report.sweep_plan import (
     OBJECT_COUNT_SWEEPS,
     PAPER_SIZE_SCALE,
+    PLANNED_SEEDS,
     planned_runs,
     sweep_argument_lists,
 )
@@ -139,20 +140,31 @@ class Row:
 
 
 def sweep_command(name: str, scale: str) -> str:
-    """The commands that run (or resume) sweep ``name`` at ``scale`` with 3 seeds, two runs side
-    by side where :func:`~cagelearn.report.sweep_plan.sweep_arguments` allows (one per dataset
-    at the paper-size scale, apart by ``<br>``)."""
+    """The commands that run (or resume) sweep ``name`` at ``scale`` at :data:`PLANNED_SEEDS`,
+    two runs side by side where :func:`~cagelearn.report.sweep_plan.sweep_arguments` allows (one
+    per dataset at the paper-size scale, apart by ``<br>``)."""
+    seeds = ",".join(map(str, PLANNED_SEEDS))
     return "<br>".join(f"`python train.py {' '.join(arguments)}`"
-                       for arguments in sweep_argument_lists(name, scale, "0,1,2", 2))
+                       for arguments in sweep_argument_lists(name, scale, seeds, 2))
 
 
-def compute_text(runs: Sequence[Run], planned: int | None = None) -> str:
-    """``"<n> [of <planned>] runs, <h> run-hours at <t> thread(s)"``: the runs' wall time
-    (``perf/wall_s``, summed; two ran side by side) and their torch threads."""
+def compute_text(runs: Sequence[Run], planned: int | None = None,
+                 planned_seeds: Sequence[int] = PLANNED_SEEDS) -> str:
+    """``"<n> [of <planned>] runs[ + <m> at added seeds <s>], <h> run-hours at <t> thread(s)"``:
+    the runs' wall time (``perf/wall_s``, summed, added seeds included; two ran side by side) and
+    their torch threads. Runs at seeds outside ``planned_seeds`` (added where a paired interval
+    held 0) are counted apart from the plan."""
     seconds = sum(float(r.metrics.get("perf/wall_s") or 0.0) for r in runs)
     threads = sorted({int(r.metrics.get("run/num_threads", 0)) for r in runs})
-    done = f"{len(runs)}" if planned is None else f"{len(runs)} of {planned}"
-    return (f"{done} runs, {seconds / 3600:.1f} run-hours at "
+    added = [r for r in runs if r.seed not in planned_seeds]
+    n_planned = len(runs) - len(added)
+    done = f"{n_planned}" if planned is None else f"{n_planned} of {planned}"
+    if added:
+        seeds = ", ".join(str(s) for s in sorted({r.seed for r in added}))
+        done += f" runs + {len(added)} at added seeds {seeds}"
+    else:
+        done += " runs"
+    return (f"{done}, {seconds / 3600:.1f} run-hours at "
             f"{'/'.join(map(str, threads))} thread(s)")
 
 

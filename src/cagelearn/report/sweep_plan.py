@@ -20,6 +20,8 @@ import yaml
 
 SWEEP_CONF = Path("conf") / "sweep"
 """The sweeps' configs, relative to the repository root."""
+PLANNED_SEEDS: tuple[int, ...] = (0, 1, 2)
+"""The seeds every sweep runs (``seed=0,1,2``); a run at another seed was added to a cell."""
 SEEDS_OVER_QUERIES = ("vae",)
 """Sweeps trained at seed 0 alone: their intervals come from the evaluation, not from seeds."""
 
@@ -57,7 +59,7 @@ def _paper_sized(name: str, scale: str) -> bool:
     return scale == PAPER_SIZE_SCALE and name in OBJECT_COUNT_SWEEPS
 
 
-def planned_runs(name: str, seeds: int = 3, conf_dir: Path = SWEEP_CONF,
+def planned_runs(name: str, seeds: int = len(PLANNED_SEEDS), conf_dir: Path = SWEEP_CONF,
                  scale: str = "medium") -> int | None:
     """The runs sweep ``name`` makes at ``scale`` with ``seeds`` seeds on the command line: the
     product of its grid's axes, the seed axis replaced by ``seeds`` where the command line gives

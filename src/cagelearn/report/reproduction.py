@@ -159,12 +159,9 @@ def compute_text(runs: Sequence[Run], planned: int | None = None,
     added = [r for r in runs if r.seed not in planned_seeds]
     n_planned = len(runs) - len(added)
     done = f"{n_planned}" if planned is None else f"{n_planned} of {planned}"
-    if added:
-        seeds = ", ".join(str(s) for s in sorted({r.seed for r in added}))
-        done += f" runs + {len(added)} at added seeds {seeds}"
-    else:
-        done += " runs"
-    return (f"{done}, {seconds / 3600:.1f} run-hours at "
+    seeds = ", ".join(str(s) for s in sorted({r.seed for r in added}))
+    extra = f" + {len(added)} at added seeds {seeds}" if added else ""
+    return (f"{done} runs{extra}, {seconds / 3600:.1f} run-hours at "
             f"{'/'.join(map(str, threads))} thread(s)")
 
 

@@ -18,11 +18,15 @@ from cagelearn.data.objects import ObjectRecord, read_object_table, write_object
 from cagelearn.data.schema import LabelArrays, atomic_write_bytes
 from cagelearn.data.shards import Shard, read_shard, sha256_file, write_shard
 from cagelearn.disks import approximate_by_disks
-from cagelearn.sampling import sample_configurations
+from cagelearn.moves import near_boundary
+from cagelearn.sampling import Configurations, sample_configurations
 from cagelearn.shapes import ShapeRecord
 from data_gen.params import GenerationParams
 
 PARTS_DIR = "parts"
+BOUNDARY_STREAM = 1
+"""Third seed word of the near-boundary moves' random stream (``[seed, object index, 1]``): the
+sampled configurations do not change with them."""
 
 
 @dataclass(frozen=True)
@@ -64,7 +68,8 @@ def job_is_done(job: ObjectJob) -> bool:
 
 
 def run_job(job: ObjectJob) -> int:
-    """Do ``job`` and write its files atomically; returns the number of configurations."""
+    """Do ``job`` and write its files atomically; returns the number of sampled configurations
+    (the progress unit: near-boundary configurations come on top)."""
     p = job.params
     approx = approximate_by_disks(job.shape.polygon, max_disks=p.max_disks)
     record = ObjectRecord(
@@ -87,12 +92,23 @@ def run_job(job: ObjectJob) -> int:
         n_tools=p.n_tools,
         gamma=p.gamma,
     )
-    kinds = p.tool_kinds
-    tools = configs.all_tool_disks(kinds)
     options = dict(p.labeller_options)
     if p.method == "rrt":
         options.setdefault("seed", p.seed * 1_000_003 + job.index)
-    labels = LabelArrays.from_labels(label_batch(approx.disks, tools, method=p.method, **options))
+
+    def labelled(batch: Configurations) -> LabelArrays:
+        tools = batch.all_tool_disks(p.tool_kinds)
+        return LabelArrays.from_labels(label_batch(approx.disks, tools, method=p.method,
+                                                   **options))
+
+    labels = labelled(configs)
+    if p.boundary_children and job.split == "train" and labels.in_cage.any():
+        children = near_boundary(
+            approx.disks, configs.subset(labels.in_cage), p.tool_kinds, p.boundary_children,
+            np.random.default_rng([p.seed, job.index, BOUNDARY_STREAM]), p.boundary_shift,
+            p.boundary_turn)
+        configs = Configurations.concat([configs, children])
+        labels = LabelArrays.concat([labels, labelled(children)])
     shard = Shard(
         object_index=np.full(len(configs), job.index, dtype=np.int32),
         configs=configs,
@@ -103,7 +119,7 @@ def run_job(job: ObjectJob) -> int:
     shard_sha = write_shard(job.shard_path, shard)
     done = {"objects_sha256": objects_sha, "shard_sha256": shard_sha, "n_rows": len(configs)}
     atomic_write_bytes(job.done_path, json.dumps(done, sort_keys=True).encode())
-    return len(configs)
+    return p.configs_per_object
 
 
 def read_job(job: ObjectJob) -> tuple[ObjectRecord, Shard]:

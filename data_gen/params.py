@@ -10,6 +10,7 @@ from typing import Any
 
 from cagelearn.caging import METHODS
 from cagelearn.geometry import WORKSPACE_HALF
+from cagelearn.moves import BOUNDARY_SHIFT, BOUNDARY_TURN
 from cagelearn.sampling import MAX_TOOLS
 from cagelearn.shapes import SIZE_RANGE, ShapeMix
 from cagelearn.tools import ToolKind, default_tool_kinds
@@ -24,6 +25,12 @@ class GenerationParams:
 
     ``name``, ``mode``, counts, seed, split, tools, labeller and its options determine the
     content; ``workers``, ``backend`` and ``ray_address`` only how fast it is made.
+    ``boundary_children`` > 0 adds, for each training object, that many near-boundary
+    configurations per C_cage configuration: one tool moved by a normal step of
+    ``boundary_shift`` units per axis and ``boundary_turn`` radians
+    (:func:`cagelearn.moves.near_boundary`), kept if collision-free, labelled like the rest and
+    written after the object's sampled configurations. Val and test objects keep only the
+    sampled ones (the natural prevalence that calibration and the natural tables need).
     """
 
     name: str
@@ -43,6 +50,9 @@ class GenerationParams:
     mesh_fraction: float = 0.0
     mesh_slice: str = "projection"
     configs_per_shard: int = 20000
+    boundary_children: int = 0
+    boundary_shift: float = BOUNDARY_SHIFT
+    boundary_turn: float = BOUNDARY_TURN
     workers: int = 1
     backend: str = "local"
     ray_address: str | None = None
@@ -63,6 +73,8 @@ class GenerationParams:
     def content_dict(self) -> dict[str, Any]:
         """The parameters that determine the dataset's content (stored in its manifest)."""
         skip = {"out_dir", "workers", "backend", "ray_address"}
+        if self.boundary_children == 0:  # added later: without them a manifest keeps its bytes
+            skip |= {"boundary_children", "boundary_shift", "boundary_turn"}
         out = {
             f.name: getattr(self, f.name)
             for f in dataclasses.fields(self)
@@ -85,6 +97,13 @@ def _validate(p: GenerationParams) -> None:
         value = getattr(p, name)
         if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
             _fail(name, value, "must be a positive integer")
+    if not isinstance(p.boundary_children, int) or isinstance(p.boundary_children, bool) \
+            or p.boundary_children < 0:
+        _fail("boundary_children", p.boundary_children, "must be a non-negative integer")
+    for name in ("boundary_shift", "boundary_turn"):
+        value = getattr(p, name)
+        if not isinstance(value, int | float) or isinstance(value, bool) or not value > 0:
+            _fail(name, value, "must be a number > 0")
     if not isinstance(p.seed, int) or p.seed < 0:
         _fail("seed", p.seed, "must be a non-negative integer")
     if p.method not in METHODS:

@@ -49,9 +49,11 @@ HEADER = ("| dataset | objects | configurations | collision | in C_cage | comple
 
 
 def dataset_stats(root: Path) -> DatasetStats:
-    """Statistics of the dataset at ``root``."""
+    """Statistics of the dataset at ``root``, over the rows the sampler drew
+    (``DatasetStore.sampled_rows``: near-boundary moves left out)."""
     store = DatasetStore.open(root)
-    labels = store.load_all().labels
+    shard = store.load_all()
+    labels = shard.labels.subset(store.sampled_rows(shard.object_index))
     cage = labels.in_cage
     complete = cage & (labels.q_cl == 0)
     return DatasetStats(
@@ -79,9 +81,11 @@ def source_of(family: str) -> str:
 
 
 def source_rows(root: Path) -> list[str]:
-    """Table rows of the C_cage rate per shape source of the dataset at ``root``, and overall."""
+    """Table rows of the C_cage rate per shape source of the dataset at ``root``, and overall
+    (over the rows the sampler drew, ``DatasetStore.sampled_rows``)."""
     store = DatasetStore.open(root)
     shard = store.load_all()
+    shard = shard.subset(np.flatnonzero(store.sampled_rows(shard.object_index)))
     source = {r.index: source_of(r.family) for r in store.objects}
     per_row = np.array([source[int(i)] for i in shard.object_index])
     name = store.manifest.name

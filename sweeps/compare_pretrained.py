@@ -6,10 +6,13 @@ test split neither network trained on: the cpu preset's objects are a prefix of 
 splits) and on the held-out real meshes:
 
 - mask: balanced test AUROC / AP per shape source; the held-out meshes at natural prevalence and
-  balanced; each network calibrated on the dataset's natural val split by the procedure of
-  ``train.py`` (``cagelearn.models.calibrate``) and scored on its natural test split (AP, AUROC,
-  calibrated ECE, and the balanced ECE after the prior shift);
-- clearance: MSE / MAE on the C_cage test configurations per source and on the held-out meshes.
+  balanced; the near-boundary test set (``sweeps.pretrained.near_boundary_set``: C_cage test
+  configurations with one tool moved about a tool radius); each network calibrated on the
+  dataset's natural val split by the procedure of ``train.py`` (``cagelearn.models.calibrate``)
+  and scored on its natural test split (AP, AUROC, calibrated ECE, and the balanced ECE after
+  the prior shift);
+- clearance: MSE / MAE on the C_cage test configurations per source, on the held-out meshes and
+  on the near-boundary set's C_cage configurations.
 
 Writes ``DIR/compare_<task>.json`` and ``.md``: every row with both values, which is better, and
 the count of rows the candidate wins. Nothing in the shipped folder is changed.
@@ -26,7 +29,7 @@ from cagelearn.checkpoints import PRETRAINED_DIR, load_model
 from cagelearn.data.datamodule import CageDataModule
 from cagelearn.models.calibrate import calibrate_mask
 from cagelearn.models.scores import split_scores
-from sweeps.pretrained import PAPER_BAND, held_out_scores
+from sweeps.pretrained import PAPER_BAND, held_out_scores, near_boundary_scores
 
 HIGHER_IS_BETTER = {"auroc": True, "ap": True, "mse": False, "mae": False, "ece": False}
 """The direction of each compared metric (by its last name part)."""
@@ -48,6 +51,8 @@ def score_rows(task: str, weights: Path, dataset: str) -> dict[str, float]:
         rows.update({f"test {group} {k}": values[k] for k in keys})
     for group, values in held_out_scores(task, model, dataset).items():
         rows.update({f"held-out meshes {group} {k}": values[k] for k in keys})
+    for group, values in near_boundary_scores(task, model, dataset).items():
+        rows.update({f"near-boundary test {group} {k}": values[k] for k in keys})
     if task == "mask":
         metrics = calibrate_mask(model, CageDataModule(root=dataset, task="mask", seed=0)).metrics
         rows.update({name: metrics[key] for name, key in MASK_CALIBRATION_ROWS.items()})

@@ -19,6 +19,7 @@ shipped network (``python -m sweeps.compare_pretrained``) before it replaces it.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import platform
 import subprocess
@@ -29,6 +30,8 @@ from typing import Any
 
 import numpy as np
 import torch
+from numpy.typing import NDArray
+from tqdm import tqdm
 
 from cagelearn.checkpoints import (
     PRETRAINED_DIR,
@@ -39,6 +42,7 @@ from cagelearn.checkpoints import (
 )
 from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
+from cagelearn.geometry import Disks
 from cagelearn.models.scores import scores_of, split_scores
 
 CPU_BAND = "outputs/datasets/pc_band-cpu"
@@ -111,14 +115,12 @@ def held_out_scores(task: str, model: Any, dataset: str) -> dict[str, dict[str, 
     natural prevalence and on a balanced subset; clearance: on the C_cage ones."""
     from cagelearn.caging import label_batch
     from cagelearn.evaluation.acquisition import labeller_options
-    from cagelearn.pipeline import CagePipeline
     from cagelearn.sampling import sample_configurations
     from cagelearn.shapes.meshes import HELD_OUT_MESHES, held_out_mesh_shape
     from cagelearn.tools import default_tool_kinds
 
     kinds = default_tool_kinds()
     options = labeller_options(DatasetStore.open(dataset))
-    renderer = CagePipeline(model, model)
     outputs, cage, q_cl = [], [], []
     for k, name in enumerate(sorted(HELD_OUT_MESHES)):
         approx = approximate_by_disks(held_out_mesh_shape(name).polygon)
@@ -127,9 +129,7 @@ def held_out_scores(task: str, model: Any, dataset: str) -> dict[str, dict[str, 
                                         a_e=approx.a_e)
         tools = [configs.tool_disks(i, kinds) for i in range(len(configs.kind_ids))]
         labels = label_batch(approx.disks, tools, **options)
-        with torch.inference_mode():
-            images = torch.from_numpy(renderer.render(approx.disks, tools))
-            outputs.append(model.predictor()(images).double().numpy())
+        outputs.append(raw_outputs(model, approx.disks, tools))
         cage += [lab.in_cage for lab in labels]
         q_cl += [lab.q_cl for lab in labels]
     out, y = np.concatenate(outputs), np.array(cage)
@@ -142,6 +142,65 @@ def held_out_scores(task: str, model: Any, dataset: str) -> dict[str, dict[str, 
     return {"natural": scores_of(model, out, targets),
             "balanced": scores_of(model, out[balanced],
                                   {k: v[balanced] for k, v in targets.items()})}
+
+
+def raw_outputs(model: Any, object_disks: Disks, tools: list[Disks]) -> NDArray[np.float64]:
+    """A mask / clearance network's raw outputs ``(B,)`` on one object among ``B`` tool sets."""
+    from cagelearn.pipeline import CagePipeline
+
+    with torch.inference_mode():
+        images = torch.from_numpy(CagePipeline(model, model).render(object_disks, tools))
+        return model.predictor()(images).double().numpy()
+
+
+NEAR_BOUNDARY_CHILDREN = 2
+"""Near-boundary configurations made per C_cage test configuration for the cards."""
+NEAR_BOUNDARY_SEED = 11
+"""First seed word of each test object's near-boundary moves (``[11, object index]``)."""
+
+
+@functools.cache
+def near_boundary_set(dataset: str) -> list[tuple[Disks, list[Disks], NDArray[np.bool_],
+                                                  NDArray[np.float64]]]:
+    """Per test object of ``dataset`` with a C_cage configuration: its disks, the tool disks of
+    ``NEAR_BOUNDARY_CHILDREN`` near-boundary moves of each of its C_cage configurations
+    (:func:`cagelearn.moves.near_boundary`: one tool moved about a tool radius) and their grid
+    labels at the dataset's resolution, ``in_cage`` and ``q_cl`` (units). Made once per
+    process: both networks of a comparison are scored on the same set."""
+    from cagelearn.caging import label_batch
+    from cagelearn.evaluation.acquisition import labeller_options
+    from cagelearn.moves import near_boundary
+
+    store = DatasetStore.open(dataset)
+    shard = store.load_all()
+    options = labeller_options(store)
+    out = []
+    for record in tqdm([r for r in store.objects if r.split == "test"],
+                       desc="labelling the near-boundary test set", unit="object"):
+        rows = np.flatnonzero((shard.object_index == record.index) & shard.labels.in_cage)
+        if rows.size == 0:
+            continue
+        children = near_boundary(record.disks, shard.configs.subset(rows), store.tool_kinds,
+                                 NEAR_BOUNDARY_CHILDREN,
+                                 np.random.default_rng([NEAR_BOUNDARY_SEED, record.index]))
+        tools = children.all_tool_disks(store.tool_kinds)
+        labels = label_batch(record.disks, tools, **options)
+        out.append((record.disks, tools, np.array([lab.in_cage for lab in labels]),
+                    np.array([lab.q_cl for lab in labels])))
+    return out
+
+
+def near_boundary_scores(task: str, model: Any, dataset: str) -> dict[str, dict[str, float]]:
+    """Scores of a mask / clearance network on :func:`near_boundary_set` (mask: AUROC / AP at
+    the set's own C_cage fraction; clearance: on its C_cage configurations): where a tool's
+    small move decides C_cage, as at the edge of a placement region."""
+    items = near_boundary_set(dataset)
+    out = np.concatenate([raw_outputs(model, obj, tools) for obj, tools, _, _ in items])
+    y = np.concatenate([cage for _, _, cage, _ in items])
+    targets = {"in_cage": y.astype(np.float64), "q_cl": np.concatenate([q for *_, q in items])}
+    if task == "clearance":
+        return {"cage": scores_of(model, out[y], {k: v[y] for k, v in targets.items()})}
+    return {"all": scores_of(model, out, targets)}
 
 
 def val_curve(run_dir: Path, monitor: str) -> list[tuple[int, float]]:
@@ -216,6 +275,11 @@ def write_card(task: str, entry: dict[str, Any], out_dir: Path) -> Path:
         lines += ["", f"Held-out real meshes (duck, teddy, bunny, mug, lego, torus: no training "
                   f"mix draws them), {HELD_OUT_CONFIGS} labelled PC-band configurations each:",
                   "", *_table(entry["held_out_meshes"], "configurations")]
+    if entry.get("near_boundary"):
+        lines += ["", f"Near the boundary of C_cage: {NEAR_BOUNDARY_CHILDREN} copies of each "
+                  "C_cage test configuration with one tool moved about a tool radius "
+                  "(`cagelearn.moves.near_boundary`), the collision-free ones, labelled:", "",
+                  *_table(entry["near_boundary"], "configurations")]
     if entry.get("calibration"):
         cal = entry["calibration"]
         nat = entry["natural"]
@@ -270,8 +334,11 @@ def describe(root: str) -> str:
     return (f"{params['n_objects']} objects ({meshes} mesh silhouettes, "
             f"mesh_fraction {params.get('mesh_fraction', 0)}; train/val/test "
             f"{counts['train']}/{counts['val']}/{counts['test']}) x "
-            f"{params['configs_per_object']} PC-band configurations, seed {params['seed']}, "
-            f"objects sha256 {store.manifest.objects_sha256[:12]}")
+            f"{params['configs_per_object']} PC-band configurations, seed {params['seed']}"
+            + (f", plus {params['boundary_children']} near-boundary moves of each C_cage "
+               f"configuration of the training objects ({len(store):,} configurations in all)"
+               if params.get("boundary_children") else "")
+            + f", objects sha256 {store.manifest.objects_sha256[:12]}")
 
 
 def build(task: str, dataset: str, steps: int | None, runs: Path,
@@ -315,6 +382,7 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
     }
     if task != "vae":
         entry["held_out_meshes"] = held_out_scores(task, model, dataset)
+        entry["near_boundary"] = near_boundary_scores(task, model, dataset)
     if task == "mask":
         calibration = json.loads((run_dir / "calibration.json").read_text())
         entry["calibration"] = calibration

@@ -45,6 +45,8 @@ def tree_digest(root: Path) -> dict[str, str]:
         ("method=magic", "method"),
         ("tool_diameter=40", "tool_diameter"),
         ("n_tools=[5]", "n_tools"),
+        ("boundary_children=-1", "boundary_children"),
+        ("boundary_shift=0", "boundary_shift"),
     ],
 )
 def test_bad_parameters_fail_fast_naming_the_parameter(
@@ -148,3 +150,72 @@ def test_too_little_disk_space_is_refused_before_any_labelling(
     with pytest.raises(runner.DiskSpaceError, match=needle):
         runner.generate(params)
     assert not (tmp_path / "big" / "parts").exists()
+
+
+def _moved_slots(child: np.ndarray, child_ids: np.ndarray, parents_poses: np.ndarray,
+                 parents_ids: np.ndarray) -> int:
+    """Fewest tools in which ``child`` differs from a parent of the same tool kinds."""
+    same = np.all(parents_ids == child_ids, axis=1)
+    if not same.any():
+        return -1
+    differs = np.any(parents_poses[same] != child, axis=2)  # (parents, slots)
+    return int(differs.sum(axis=1).min())
+
+
+def test_boundary_children_extend_only_training_objects_and_keep_the_sampled_rows(
+    tmp_path: Path,
+) -> None:
+    """With ``boundary_children`` the sampled rows stay bit for bit; training objects gain
+    collision-free one-tool moves of their C_cage rows, labelled; val / test gain nothing."""
+    from cagelearn.moves import valid_configurations
+    from data_gen import runner
+    from data_gen.params import GenerationParams
+
+    common = dict(name="pc_band", mode="band", n_objects=5, configs_per_object=300, seed=3,
+                  labeller_options={"cells_per_radius": 8}, split=(0.6, 0.2, 0.2))
+    plain = runner.generate(GenerationParams(out_dir=tmp_path / "plain", **common),
+                            progress=lambda sizes, total, already: sizes)
+    boundary = runner.generate(GenerationParams(out_dir=tmp_path / "boundary",
+                                                boundary_children=3, **common),
+                               progress=lambda sizes, total, already: sizes)
+    assert "boundary_children" not in plain.params
+    assert boundary.params["boundary_children"] == 3
+    a, b = DatasetStore.open(tmp_path / "plain"), DatasetStore.open(tmp_path / "boundary")
+    sa, sb = a.load_all(), b.load_all()
+    kinds = b.tool_kinds
+    grown = 0
+    for record in b.objects:
+        ra = np.flatnonzero(sa.object_index == record.index)
+        rb = np.flatnonzero(sb.object_index == record.index)
+        sampled, extra = rb[:300], rb[300:]
+        assert np.array_equal(sa.configs.poses[ra], sb.configs.poses[sampled])
+        assert np.array_equal(sa.labels.q_cl[ra], sb.labels.q_cl[sampled])
+        cages = sampled[sb.labels.in_cage[sampled]]
+        if record.split != "train" or cages.size == 0:
+            assert extra.size == 0, record.split
+            continue
+        assert 0 < extra.size <= 3 * cages.size
+        grown += 1
+        children = sb.configs.subset(extra)
+        assert valid_configurations(record.disks, kinds, children).all()
+        for i in range(len(children)):
+            assert _moved_slots(children.poses[i], children.kind_ids[i], sb.configs.poses[cages],
+                                sb.configs.kind_ids[cages]) == 1
+        assert np.all(sb.labels.labeller[extra] == 1)
+    assert grown > 0, "no training object had a C_cage configuration to move"
+    rows = np.flatnonzero(np.isin(sb.object_index, [o.index for o in b.objects
+                                                    if o.split == "train"]))
+    children_in_cage = sb.labels.in_cage[rows].sum() - sa.labels.in_cage[
+        np.isin(sa.object_index, [o.index for o in a.objects if o.split == "train"])].sum()
+    assert 0 < children_in_cage < len(sb.object_index) - len(sa.object_index), \
+        "near-boundary children should fall on both sides of C_cage"
+    sampled = b.sampled_rows(sb.object_index)
+    assert a.sampled_rows(sa.object_index).all()
+    assert np.array_equal(np.flatnonzero(~sampled), np.setdiff1d(
+        np.arange(len(sb)), np.concatenate([np.flatnonzero(sb.object_index == o.index)[:300]
+                                            for o in b.objects])))
+    from data_gen.stats import dataset_stats, source_rows
+    plain_stats, boundary_stats = (dataset_stats(tmp_path / d) for d in ("plain", "boundary"))
+    assert boundary_stats.n_configs == plain_stats.n_configs == 1500
+    assert boundary_stats.frac_cage == plain_stats.frac_cage
+    assert source_rows(tmp_path / "boundary") == source_rows(tmp_path / "plain")

@@ -116,6 +116,26 @@ def test_oversampled_train_hits_the_ratio_and_cycles_rotations(
     assert np.array_equal(again.rotations, comp.rotations)
 
 
+def test_near_boundary_negatives_repeat_as_often_as_the_cages():
+    """10 C_cage rows, 90 others of which the last 10 are near-boundary moves, at 50 % C_cage:
+    without repeats 90 cage items (9 per cage row), so each near-boundary row appears 9 times;
+    then 170 non-cage items and 170 cage items. No marked row: the plain composition, bit for
+    bit."""
+    in_cage = np.zeros(100, bool)
+    in_cage[:10] = True
+    near = np.zeros(100, bool)
+    near[90:] = True
+    comp = oversampled_train(in_cage, np.arange(100), 0.5, True, np.random.default_rng(1), near)
+    counts = np.bincount(comp.rows, minlength=100)
+    assert list(np.unique(counts[10:90])) == [1] and list(np.unique(counts[90:])) == [9]
+    assert counts[:10].sum() == 170 and counts[10:].sum() == 170
+    plain = oversampled_train(in_cage, np.arange(100), 0.5, True, np.random.default_rng(1))
+    unmarked = oversampled_train(in_cage, np.arange(100), 0.5, True, np.random.default_rng(1),
+                                 np.zeros(100, bool))
+    assert np.array_equal(plain.rows, unmarked.rows)
+    assert np.array_equal(plain.rotations, unmarked.rotations)
+
+
 def test_oversampled_train_needs_both_classes_and_a_valid_ratio():
     rng = np.random.default_rng(0)
     with pytest.raises(ValueError, match="0 C_cage"):

@@ -11,8 +11,8 @@ from cagelearn.caging import label
 from cagelearn.data.store import DatasetStore
 from cagelearn.datasets import SHIPPED_DATASETS
 from cagelearn.geometry import clearance
+from cagelearn.moves import valid_configurations
 from cagelearn.planning import PlanBudget, TransferSource, plan_cages
-from cagelearn.planning.candidates import valid_configurations
 from cagelearn.planning.inputs import read_query
 from cagelearn.planning.labelling import ThreadedLabeller
 from cagelearn.planning.robustness import object_poses, robustness

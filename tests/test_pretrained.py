@@ -154,3 +154,24 @@ def test_the_candidate_comparison_knows_which_way_each_metric_is_better() -> Non
     table = to_markdown({"task": "mask", "candidate": "c", "dataset": "d", "rows": rows,
                          "candidate_wins": wins, "rows_compared": len(rows)})
     assert "better on 2 of 4 rows" in table and "| test all auroc | 0.9800 | 0.9900 |" in table
+
+
+def test_the_near_boundary_set_straddles_c_cage_and_scores_both_networks() -> None:
+    """The cards' near-boundary set on the shipped data: one-tool moves of the C_cage test
+    configurations, labelled, land on both sides of C_cage; the same set is made again from
+    scratch; the shipped networks score finite values on it."""
+    from sweeps.pretrained import SHIPPED, near_boundary_scores, near_boundary_set
+
+    root = str(ROOT / SHIPPED)
+    near_boundary_set.cache_clear()
+    first = near_boundary_set(root)
+    near_boundary_set.cache_clear()
+    again = near_boundary_set(root)
+    in_cage = np.concatenate([cage for *_, cage, _ in first])
+    assert 0 < in_cage.mean() < 1
+    assert all(np.array_equal(a[2], b[2]) and np.array_equal(a[3], b[3])
+               for a, b in zip(first, again, strict=True))
+    mask = near_boundary_scores("mask", load_model("pretrained", "mask"), root)["all"]
+    assert mask["n"] == in_cage.size and 0.5 < mask["auroc"] <= 1
+    clearance = near_boundary_scores("clearance", load_model("pretrained", "clearance"), root)
+    assert clearance["cage"]["n"] == int(in_cage.sum()) and np.isfinite(clearance["cage"]["mse"])

@@ -25,6 +25,9 @@ mesh_fraction: 0.5       # objects that are silhouettes of pybullet_data's grasp
 mesh_slice: projection   # projection (top-down silhouette in a stable resting pose) | section
 split: [0.8, 0.1, 0.1]   # train / val / test fractions of objects (disjoint)
 configs_per_shard: 20000
+boundary_children: 0     # > 0: per C_cage configuration of a training object, this many with one
+boundary_shift: 1.5      #   tool moved (normal step, units per axis / radians), labelled and added
+boundary_turn: 0.3       #   (near-boundary training data; val / test stay as sampled)
 
 workers: 2
 backend: local           # local | ray

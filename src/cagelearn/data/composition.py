@@ -89,6 +89,7 @@ def oversampled_train(
     cage_ratio: float,
     rotations: bool,
     rng: np.random.Generator,
+    near_boundary: NDArray[np.bool_] | None = None,
 ) -> Composition:
     """Training set of ``rows`` in which C_cage makes ``cage_ratio`` of the items.
 
@@ -99,6 +100,13 @@ def oversampled_train(
     rows of the permutation are used. With ``rotations`` the non-cage rows get uniform random
     quarter turns too, so the orientation does not give the class away; without, they are not
     turned. ``in_cage`` is indexed by shard row.
+
+    ``near_boundary`` (indexed by shard row) marks near-boundary moves (``data_gen``'s
+    ``boundary_children``): their non-cage rows are repeated ``max(1, round(M0 / P))`` times,
+    ``M0`` being the cage items without the repeats, i.e. about as often as the C_cage rows, so
+    the near-boundary rows keep their own class balance instead of being outnumbered by
+    oversampled cages; ``N`` and ``M`` count the repeats. None or no marked row: as above, bit
+    for bit.
     """
     cage_ratio = check_fraction("cage_ratio", cage_ratio)
     rows = np.asarray(rows, dtype=np.int64)
@@ -108,7 +116,12 @@ def oversampled_train(
             f"needs both classes, got {cage.size} C_cage and {free.size} other rows "
             f"among {rows.size} candidate rows"
         )
-    n_cage = math.ceil(cage_ratio / (1.0 - cage_ratio) * free.size)
+    odds = cage_ratio / (1.0 - cage_ratio)
+    n_cage = math.ceil(odds * free.size)
+    hard = free[near_boundary[free]] if near_boundary is not None else free[:0]
+    if hard.size:
+        free = np.concatenate([free, np.tile(hard, max(1, round(n_cage / cage.size)) - 1)])
+        n_cage = math.ceil(odds * free.size)
     m = np.arange(n_cage)
     cage_rows = rng.permutation(cage)[m % cage.size]
     cage_turns = (m // cage.size) % QUARTER_TURNS if rotations else np.zeros(n_cage, np.int64)

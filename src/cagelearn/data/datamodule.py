@@ -63,6 +63,9 @@ class CageDataModule(L.LightningDataModule):
         num_workers: DataLoader worker processes (persistent when > 0).
         seed: seeds the object subset, the set compositions and the training shuffle.
         pin_memory: passed to the DataLoaders.
+        oversample_near_boundary: in a dataset made with ``boundary_children``, repeat the
+            near-boundary non-cage rows of the mask training set about as often as the C_cage
+            rows (``oversampled_train``'s ``near_boundary``); no effect on other datasets.
     """
 
     def __init__(
@@ -77,6 +80,7 @@ class CageDataModule(L.LightningDataModule):
         num_workers: int = 0,
         seed: int = 0,
         pin_memory: bool = False,
+        oversample_near_boundary: bool = True,
     ) -> None:
         super().__init__()
         if task not in TASKS:
@@ -91,6 +95,8 @@ class CageDataModule(L.LightningDataModule):
         self.num_workers = check_int("num_workers", num_workers, 0)
         self.seed = check_int("seed", seed, 0)
         self.pin_memory = bool(pin_memory)
+        self.oversample_near_boundary = bool(oversample_near_boundary)
+        self._near_boundary: np.ndarray | None = None
         self.datasets: dict[str, CageDataset] = {}
         self._objects: dict[str, np.ndarray] = {}
         self._candidates: dict[str, np.ndarray] = {}
@@ -114,6 +120,8 @@ class CageDataModule(L.LightningDataModule):
             raise ValueError(
                 f"{self.root}: split 'train' (objects with a C_cage configuration): {exc}"
             ) from exc
+        if self.oversample_near_boundary:
+            self._near_boundary = ~store.sampled_rows(shard.object_index)
         object_disks = store.object_disks()
         datasets, candidates = {}, {}
         for split in SPLITS:
@@ -144,7 +152,8 @@ class CageDataModule(L.LightningDataModule):
             return cage_only(in_cage, rows, rotations=self.rotations and split == "train")
         if split == "train":
             return oversampled_train(
-                in_cage, rows, self.cage_ratio, self.rotations, self._rng(split)
+                in_cage, rows, self.cage_ratio, self.rotations, self._rng(split),
+                self._near_boundary,
             )
         return balanced_eval(in_cage, rows, self.eval_cage_fraction, self._rng(split))
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cagelearn.data.objects import ObjectRecord, read_object_table
 from cagelearn.data.schema import FORMAT_VERSION, atomic_write_bytes
@@ -158,6 +159,18 @@ class DatasetStore:
     def load_all(self) -> Shard:
         """All shards concatenated in manifest order."""
         return Shard.concat([self.read(k) for k in range(self.n_shards)])
+
+    def sampled_rows(self, object_index: NDArray[np.integer]) -> NDArray[np.bool_]:
+        """``(n,)`` bool over the rows of :meth:`load_all` (their ``object_index``): the ones the
+        sampler drew. All of them, unless the dataset was made with ``boundary_children``: then
+        each training object's near-boundary moves follow its ``configs_per_object`` sampled
+        rows (``data_gen.jobs``) and are False here."""
+        if not self.manifest.params.get("boundary_children"):
+            return np.ones(object_index.shape[0], dtype=bool)
+        per_object = int(self.manifest.params["configs_per_object"])
+        starts = np.flatnonzero(np.r_[True, object_index[1:] != object_index[:-1]])
+        lengths = np.diff(np.r_[starts, object_index.shape[0]])
+        return np.arange(object_index.shape[0]) - np.repeat(starts, lengths) < per_object
 
     def _check_references(self, path: Path, info: ShardInfo, shard: Shard) -> None:
         if len(shard) != info.n_rows:

@@ -18,16 +18,12 @@ from numpy.typing import NDArray
 from cagelearn.acquisition.known import KnownSet
 from cagelearn.acquisition.retrieval import Metric, closest, make_metric
 from cagelearn.acquisition.scoring import acquired_cages
-from cagelearn.acquisition.transfer import collision_free
 from cagelearn.acquisition.views import query_views
-from cagelearn.geometry import WORKSPACE_HALF, Disks, bounding_radius
+from cagelearn.geometry import Disks, bounding_radius
+from cagelearn.moves import normalize_theta
 from cagelearn.planning.result import Provenance
-from cagelearn.render import padded_tool_disks
-from cagelearn.sampling import MAX_TOOLS, SAFETY_MARGIN, THETA_MAX, Configurations
+from cagelearn.sampling import MAX_TOOLS, Configurations
 from cagelearn.tools import ToolKind
-
-_THETA_PERIOD = np.pi
-"""A tool (a line of disks) looks the same turned by pi: poses keep theta in [0, pi)."""
 
 
 @dataclass
@@ -62,66 +58,6 @@ class CandidatePool:
     def tool_disks(self, index: int, kinds: Sequence[ToolKind]) -> Disks:
         """Candidate ``index``'s tool disks ``(M, 3)``."""
         return self.configs.tool_disks(int(index), kinds)
-
-
-def valid_configurations(object_disks: Disks, kinds: Sequence[ToolKind],
-                         configs: Configurations) -> NDArray[np.bool_]:
-    """``(n,)``: each configuration keeps the sampler's collision rules (module docstring)."""
-    if len(configs) == 0:
-        return np.zeros(0, dtype=bool)
-    disks, counts = padded_tool_disks(kinds, configs.kind_ids, configs.poses)  # (n, D, 3)
-    n_disks = disks.shape[1]
-    present = np.arange(n_disks)[None, :] < counts[:, None]
-    r = disks[..., 2]
-    limit = WORKSPACE_HALF - SAFETY_MARGIN
-    inside = (np.abs(disks[..., 0]) + r <= limit) & (np.abs(disks[..., 1]) + r <= limit)
-    ok = np.all(inside | ~present, axis=1)
-    inflated = object_disks + np.array([0.0, 0.0, SAFETY_MARGIN])  # gap > margin, not > 0
-    ok &= collision_free(inflated, kinds, configs)
-    owner = _disk_owners(kinds, configs.kind_ids, n_disks)  # (n, D) tool slot of each disk
-    between = np.hypot(disks[:, :, None, 0] - disks[:, None, :, 0],
-                       disks[:, :, None, 1] - disks[:, None, :, 1])
-    between -= r[:, :, None] + r[:, None, :]
-    other = (owner[:, :, None] != owner[:, None, :]) & present[:, :, None] & present[:, None, :]
-    ok &= np.where(other, between, np.inf).min(axis=(1, 2)) > SAFETY_MARGIN
-    return ok
-
-
-def _disk_owners(kinds: Sequence[ToolKind], kind_ids: NDArray, n_disks: int) -> NDArray[np.int64]:
-    """``(n, n_disks)`` the tool slot each packed disk belongs to (-1 past the last disk), in the
-    order :func:`cagelearn.render.padded_tool_disks` packs them."""
-    sizes = np.array([k.n_disks for k in kinds])
-    per_tool = np.where(kind_ids >= 0, sizes[np.maximum(kind_ids, 0)], 0)  # (n, T)
-    owner = np.full((kind_ids.shape[0], n_disks), -1, dtype=np.int64)
-    for row, counts in enumerate(per_tool):
-        slots = np.repeat(np.arange(kind_ids.shape[1]), counts)
-        owner[row, : slots.size] = slots
-    return owner
-
-
-def normalize_theta(poses: NDArray[np.float32]) -> NDArray[np.float32]:
-    """Poses with every theta wrapped into ``[0, pi)`` (float32)."""
-    out = np.array(poses, dtype=np.float32, copy=True)
-    theta = np.mod(out[..., 2].astype(np.float64), _THETA_PERIOD)
-    out[..., 2] = np.minimum(theta.astype(np.float32), THETA_MAX)
-    return out
-
-
-def perturbed(parent: Configurations, n_children: int, shift: float, turn: float,
-              rng: np.random.Generator) -> Configurations:
-    """``n_children`` copies of the single configuration ``parent`` with one tool moved each:
-    its reference point by a normal step of standard deviation ``shift`` per axis (units), its
-    angle by one of ``turn`` (radians). Padding slots stay padding."""
-    if len(parent) != 1:
-        raise ValueError(f"perturbed takes one parent configuration, got {len(parent)}")
-    kind_ids = np.repeat(parent.kind_ids, n_children, axis=0)
-    poses = np.repeat(parent.poses, n_children, axis=0).astype(np.float64)
-    n_tools = int(parent.n_tools[0])
-    tool = rng.integers(n_tools, size=n_children)
-    rows = np.arange(n_children)
-    poses[rows, tool, :2] += rng.normal(0.0, shift, size=(n_children, 2))
-    poses[rows, tool, 2] += rng.normal(0.0, turn, size=n_children)
-    return Configurations(kind_ids, normalize_theta(poses.astype(np.float32)))
 
 
 def radial_moves(parent: Configurations, object_disks: Disks, kinds: Sequence[ToolKind],

@@ -36,7 +36,7 @@ import shapely
 from numpy.typing import NDArray
 
 from cagelearn.geometry import Disks
-from cagelearn.planning.candidates import normalize_theta
+from cagelearn.moves import normalize_theta
 from cagelearn.sampling import MAX_TOOLS, Configurations
 from cagelearn.tools import ToolKind
 

@@ -54,14 +54,8 @@ from cagelearn.acquisition.known import KnownSet
 from cagelearn.caging.grid import DEFAULT_CELLS_PER_RADIUS
 from cagelearn.caging.labels import CageLabel
 from cagelearn.geometry import WORKSPACE_HALF, Disks, as_disks, bounding_radius
-from cagelearn.planning.candidates import (
-    CandidatePool,
-    TransferSource,
-    gate_moves,
-    perturbed,
-    radial_moves,
-    valid_configurations,
-)
+from cagelearn.moves import perturbed, valid_configurations
+from cagelearn.planning.candidates import CandidatePool, TransferSource, gate_moves, radial_moves
 from cagelearn.planning.formations import enclosures, formations, object_centre
 from cagelearn.planning.holding import (
     DEFAULT_HOLD_BUDGET,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cagelearn.moves import perturbed
+from cagelearn.moves import normalize_theta, perturbed
 from cagelearn.sampling import Configurations, sample_configurations
 from cagelearn.tools import default_tool_kinds
 
@@ -28,16 +28,19 @@ def test_children_follow_their_parents_in_order_with_exactly_one_tool_moved() ->
     assert np.all((children.poses[..., 2] >= 0) & (children.poses[..., 2] < np.pi))
 
 
-def test_one_parent_draws_the_same_children_as_a_batch_of_one() -> None:
+def test_one_parent_keeps_the_planners_random_draws() -> None:
+    """For one parent the draws are those of the planner's former one-parent version: the tool
+    from ``integers(n_tools)``, then the steps, then the turns."""
     parents = _parents()
     one = perturbed(parents.subset([1]), 4, 1.0, 0.2, np.random.default_rng(7))
     rng = np.random.default_rng(7)
     tool = rng.integers(int(parents.n_tools[1]), size=4)
     step = rng.normal(0.0, 1.0, size=(4, 2))
-    expected = parents.poses[1].astype(np.float64) + 0.0
-    moved = np.repeat(expected[None], 4, axis=0)
+    turn = rng.normal(0.0, 0.2, size=4)
+    moved = np.repeat(parents.poses[1].astype(np.float64)[None], 4, axis=0)
     moved[np.arange(4), tool, :2] += step
-    assert np.array_equal(one.poses[..., :2], moved[..., :2].astype(np.float32))
+    moved[np.arange(4), tool, 2] += turn
+    assert np.array_equal(one.poses, normalize_theta(moved.astype(np.float32)))
 
 
 @pytest.mark.parametrize("bad", [0, -2, 1.5, True])

@@ -4,7 +4,7 @@ The sampler's collision rules (:mod:`cagelearn.sampling`): every tool keeps a cl
 ``> SAFETY_MARGIN`` from the object and from the other tools, and all its disks lie inside the
 workspace. Moved poses are float32 like the datasets', with theta wrapped into ``[0, pi)`` (a
 line of disks looks the same turned by pi). The planner refines its cages with these moves
-(:mod:`cagelearn.planning.candidates`), and data generation makes near-boundary training
+(:mod:`cagelearn.planning.planner`), and data generation makes near-boundary training
 configurations with them (``data_gen``, ``boundary_children``).
 """
 

@@ -205,7 +205,8 @@ def test_boundary_children_extend_only_training_objects_and_keep_the_sampled_row
         assert np.all(sb.labels.labeller[extra] == 1)
         relabelled = label_batch(record.disks, children.all_tool_disks(kinds)[:5],
                                  cells_per_radius=8)
-        assert np.array_equal(np.float32([lab.q_cl for lab in relabelled]), sb.labels.q_cl[extra[:5]])
+        assert np.array_equal(np.float32([lab.q_cl for lab in relabelled]),
+                              sb.labels.q_cl[extra[:5]])
         assert [lab.in_cage for lab in relabelled] == list(sb.labels.in_cage[extra[:5]])
     assert grown > 0, "no training object had a C_cage configuration to move"
     rows = np.flatnonzero(np.isin(sb.object_index, [o.index for o in b.objects

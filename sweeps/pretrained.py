@@ -26,7 +26,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -159,14 +159,26 @@ NEAR_BOUNDARY_SEED = 11
 """First seed word of each test object's near-boundary moves (``[11, object index]``)."""
 
 
+class NearBoundaryObject(NamedTuple):
+    """One test object's near-boundary configurations (:func:`near_boundary_set`), ``(B,)``
+    arrays over its ``B`` moves."""
+
+    disks: Disks
+    tools: list[Disks]
+    in_cage: NDArray[np.bool_]
+    q_cl: NDArray[np.float64]
+    depth: NDArray[np.float64]
+    """``(eps_col - q_cl) / tolerance``: how far the clearance must shrink before the object
+    gets out, in the labeller's error bounds; in C_cage iff > 1."""
+
+
 @functools.cache
-def near_boundary_set(dataset: str) -> list[tuple[Disks, list[Disks], NDArray[np.bool_],
-                                                  NDArray[np.float64]]]:
-    """Per test object of ``dataset`` with a C_cage configuration: its disks, the tool disks of
-    ``NEAR_BOUNDARY_CHILDREN`` near-boundary moves of each of its C_cage configurations
+def near_boundary_set(dataset: str) -> list[NearBoundaryObject]:
+    """Per test object of ``dataset`` with a C_cage configuration: ``NEAR_BOUNDARY_CHILDREN``
+    near-boundary moves of each of its C_cage configurations
     (:func:`cagelearn.moves.near_boundary`: one tool moved about a tool radius) and their grid
-    labels at the dataset's resolution, ``in_cage`` and ``q_cl`` (units). Made once per
-    process: both networks of a comparison are scored on the same set."""
+    labels at the dataset's resolution. Made once per process: both networks of a comparison
+    are scored on the same set."""
     from cagelearn.caging import label_batch
     from cagelearn.evaluation.acquisition import labeller_options
     from cagelearn.moves import near_boundary
@@ -185,20 +197,32 @@ def near_boundary_set(dataset: str) -> list[tuple[Disks, list[Disks], NDArray[np
                                  np.random.default_rng([NEAR_BOUNDARY_SEED, record.index]))
         tools = children.all_tool_disks(store.tool_kinds)
         labels = label_batch(record.disks, tools, **options)
-        out.append((record.disks, tools, np.array([lab.in_cage for lab in labels]),
-                    np.array([lab.q_cl for lab in labels])))
+        out.append(NearBoundaryObject(
+            record.disks, tools, np.array([lab.in_cage for lab in labels]),
+            np.array([lab.q_cl for lab in labels]),
+            np.array([(lab.eps_col - lab.q_cl) / lab.tolerance for lab in labels])))
     return out
+
+
+def near_boundary_outputs(model: Any, dataset: str) -> tuple[NDArray[np.float64],
+                                                             dict[str, NDArray[np.float64]]]:
+    """A network's raw outputs ``(N,)`` on :func:`near_boundary_set` and the targets
+    (``in_cage``, ``q_cl``, ``depth``; ``(N,)`` each)."""
+    items = near_boundary_set(dataset)
+    out = np.concatenate([raw_outputs(model, item.disks, item.tools) for item in items])
+    targets = {"in_cage": np.concatenate([item.in_cage for item in items]).astype(np.float64),
+               "q_cl": np.concatenate([item.q_cl for item in items]),
+               "depth": np.concatenate([item.depth for item in items])}
+    return out, targets
 
 
 def near_boundary_scores(task: str, model: Any, dataset: str) -> dict[str, dict[str, float]]:
     """Scores of a mask / clearance network on :func:`near_boundary_set` (mask: AUROC / AP at
     the set's own C_cage fraction; clearance: on its C_cage configurations): where a tool's
     small move decides C_cage, as at the edge of a placement region."""
-    items = near_boundary_set(dataset)
-    out = np.concatenate([raw_outputs(model, obj, tools) for obj, tools, _, _ in items])
-    y = np.concatenate([cage for _, _, cage, _ in items])
-    targets = {"in_cage": y.astype(np.float64), "q_cl": np.concatenate([q for *_, q in items])}
+    out, targets = near_boundary_outputs(model, dataset)
     if task == "clearance":
+        y = targets["in_cage"] > 0.5
         return {"cage": scores_of(model, out[y], {k: v[y] for k, v in targets.items()})}
     return {"all": scores_of(model, out, targets)}
 

@@ -167,11 +167,35 @@ def test_the_near_boundary_set_straddles_c_cage_and_scores_both_networks() -> No
     first = near_boundary_set(root)
     near_boundary_set.cache_clear()
     again = near_boundary_set(root)
-    in_cage = np.concatenate([cage for *_, cage, _ in first])
+    in_cage = np.concatenate([item.in_cage for item in first])
     assert 0 < in_cage.mean() < 1
-    assert all(np.array_equal(a[2], b[2]) and np.array_equal(a[3], b[3])
+    assert all(np.array_equal(item.in_cage, item.depth > 1) for item in first)
+    assert all(np.array_equal(a.in_cage, b.in_cage) and np.array_equal(a.depth, b.depth)
                for a, b in zip(first, again, strict=True))
     mask = near_boundary_scores("mask", load_model("pretrained", "mask"), root)["all"]
     assert mask["n"] == in_cage.size and 0.5 < mask["auroc"] <= 1
     clearance = near_boundary_scores("clearance", load_model("pretrained", "clearance"), root)
     assert clearance["cage"]["n"] == int(in_cage.sum()) and np.isfinite(clearance["cage"]["mse"])
+
+
+
+def test_cage_depth_bins_rank_each_depth_of_cage_against_every_escape(tmp_path) -> None:
+    """Cages fall into the bin of their depth and escapes into none; on the shipped data both
+    sets' bins together hold every cage once, each bin is scored against all the escapes, and
+    the table and plot are written."""
+    from sweeps.cage_depth import depth_bins, network_scores, plot, to_markdown
+    from sweeps.pretrained import SHIPPED
+
+    depth = np.array([0.0, 0.0, 0.4, 1.2, 1.5, 1.8, 2.5, 4.0, 7.0])
+    bins = depth_bins(depth)
+    assert [int(members.sum()) for _, members in bins] == [2, 1, 1, 1, 1]
+    assert not any(members[:3].any() for _, members in bins)
+    results = {"pretrained": network_scores("pretrained", str(ROOT / SHIPPED))}
+    for rows in results["pretrained"].values():
+        total = rows["all"]["n"]
+        cages = round(total * rows["all"]["cage_fraction"])
+        assert sum(rows[name]["cages"] for name, _ in bins) == cages > 0
+        assert all(rows[name]["n"] == total - cages + rows[name]["cages"] for name, _ in bins)
+    plot(results, tmp_path / "depth.png")
+    assert (tmp_path / "depth.png").stat().st_size > 0
+    assert "| (1, 1.5] |" in to_markdown(results, SHIPPED)

@@ -14,6 +14,12 @@ sampled configuration of the test objects) and its near-boundary test set
 Per depth bin, the cages in the bin are ranked against all the set's escapes (AUROC, AP): if the
 networks fail only on shallow cages, the labels' own resolution bounds them there.
 
+``--finer F`` relabels, on a grid ``F`` times finer (error bound ``F`` times smaller), every escape
+of the natural test split whose depth exceeds 0 (those within one error bound of C_cage) and
+scores each network's natural AP against the corrected labels. As checks it relabels 200 shallow
+cages (depth <= 1.5) and, per network, the 200 top-scored escapes of depth 0: a finer grid can
+only add cages, and depth-0 escapes get out at their own clearance.
+
 Writes ``OUT/cage_depth.json``, ``.md`` (a table per set) and ``.png``.
 """
 
@@ -28,8 +34,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cagelearn.caging import label_batch
 from cagelearn.checkpoints import load_model
 from cagelearn.data.datamodule import CageDataModule
+from cagelearn.data.store import DatasetStore
+from cagelearn.evaluation.acquisition import labeller_options
 from cagelearn.models.scores import predict, scores_of
 from sweeps.pretrained import PAPER_BAND, near_boundary_outputs
 
@@ -57,6 +66,56 @@ def natural_test_outputs(model: Any, dataset: str) -> tuple[NDArray[np.float64],
     return out, targets
 
 
+def finer_in_cage(dataset: str, items: NDArray[np.int64], factor: float) -> NDArray[np.bool_]:
+    """C_cage labels ``(len(items),)`` of the natural test split's items ``items`` on a grid
+    ``factor`` times finer than the dataset's."""
+    store = DatasetStore.open(dataset)
+    datamodule = CageDataModule(root=dataset, task="mask", seed=0)
+    datamodule.setup()
+    natural = datamodule.natural_datasets["test"]
+    rows = natural.rows[items]
+    objects = natural.shard.object_index[rows]
+    options = labeller_options(store)
+    options["cells_per_radius"] = factor * options.get("cells_per_radius", 32)
+    disks = {record.index: record.disks for record in store.objects}
+    out = np.zeros(items.size, dtype=bool)
+    for index in np.unique(objects):
+        members = objects == index
+        tools = natural.shard.configs.subset(rows[members]).all_tool_disks(store.tool_kinds)
+        out[members] = [label.in_cage for label in label_batch(disks[int(index)], tools,
+                                                                **options)]
+    return out
+
+
+def finer_label_scores(results: dict[str, Any], outputs: dict[str, NDArray[np.float64]],
+                       targets: dict[str, NDArray[np.float64]], dataset: str, factor: float,
+                       rng: np.random.Generator) -> dict[str, Any]:
+    """The ``--finer`` check (module docstring): flipped counts, and per network (``outputs``:
+    ``{name: (N,) raw outputs}`` on the natural test split) AP against the finer labels."""
+    in_cage = targets["in_cage"] > 0.5
+    near = np.flatnonzero(~in_cage & (targets["depth"] > 0))
+    flipped = finer_in_cage(dataset, near, factor)
+    shallow = rng.permutation(np.flatnonzero(in_cage & (targets["depth"] <= 1.5)))[:200]
+    corrected = in_cage.copy()
+    corrected[near[flipped]] = True
+    report: dict[str, Any] = {
+        "factor": factor,
+        "escapes of depth > 0": {"n": int(near.size), "now cages": int(flipped.sum())},
+        "cages of depth <= 1.5": {"n": int(shallow.size),
+                                  "now escapes": int((~finer_in_cage(dataset, shallow,
+                                                                     factor)).sum())}}
+    for name, out in outputs.items():
+        zero = np.flatnonzero(~in_cage & (targets["depth"] <= 0))
+        top_zero = zero[np.argsort(-out[zero])[:200]]
+        model = load_model(name, "mask")
+        report[name] = {
+            "natural AP": results[name]["natural test"]["all"]["ap"],
+            "natural AP, finer labels": scores_of(model, out, {"in_cage": corrected})["ap"],
+            "top escapes of depth 0 now cages": int(finer_in_cage(dataset, top_zero,
+                                                                  factor).sum())}
+    return report
+
+
 def binned_scores(out: NDArray[np.float64], targets: dict[str, NDArray[np.float64]],
                   model: Any) -> dict[str, dict[str, float]]:
     """``{"all" | bin name: AUROC / AP / n / cage_fraction}``: all configurations, then the
@@ -70,11 +129,16 @@ def binned_scores(out: NDArray[np.float64], targets: dict[str, NDArray[np.float6
     return rows
 
 
-def network_scores(weights: str, dataset: str) -> dict[str, dict[str, dict[str, float]]]:
-    """``{set name: binned_scores}`` of the mask network at ``weights`` on both sets."""
+def network_scores(weights: str, dataset: str) -> tuple[dict[str, dict[str, dict[str, float]]],
+                                                        NDArray[np.float64],
+                                                        dict[str, NDArray[np.float64]]]:
+    """``{set name: binned_scores}`` of the mask network at ``weights`` on both sets, and its
+    outputs and targets on the natural test split."""
     model = load_model(weights, "mask")
-    return {"natural test": binned_scores(*natural_test_outputs(model, dataset), model),
-            "near-boundary test": binned_scores(*near_boundary_outputs(model, dataset), model)}
+    out, targets = natural_test_outputs(model, dataset)
+    scores = {"natural test": binned_scores(out, targets, model),
+              "near-boundary test": binned_scores(*near_boundary_outputs(model, dataset), model)}
+    return scores, out, targets
 
 
 def to_markdown(results: dict[str, dict[str, dict[str, dict[str, float]]]], dataset: str) -> str:
@@ -131,13 +195,25 @@ def main() -> None:
                         help="mask networks: 'pretrained', weights files or train.py run folders")
     parser.add_argument("--dataset", default=PAPER_BAND)
     parser.add_argument("--out", type=Path, default=Path("outputs/cage_depth"))
+    parser.add_argument("--finer", type=float, default=None,
+                        help="relabel the escapes of depth > 0 on a grid this many times finer")
     args = parser.parse_args()
-    results = {w: network_scores(w, args.dataset) for w in args.weights}
+    if args.finer is not None and args.finer <= 1:
+        parser.error(f"--finer must exceed 1 (a finer grid), got {args.finer}")
+    results, outputs = {}, {}
+    for weights in args.weights:
+        results[weights], outputs[weights], targets = network_scores(weights, args.dataset)
     args.out.mkdir(parents=True, exist_ok=True)
+    text = to_markdown(results, args.dataset)
+    if args.finer is not None:
+        finer = finer_label_scores(results, outputs, targets, args.dataset, args.finer,
+                                   np.random.default_rng(0))
+        (args.out / "finer_labels.json").write_text(json.dumps(finer, indent=2))
+        text += "Finer labels (`--finer`):\n\n```json\n" + json.dumps(finer, indent=2) + "\n```\n"
     (args.out / "cage_depth.json").write_text(json.dumps(results, indent=2))
-    (args.out / "cage_depth.md").write_text(to_markdown(results, args.dataset))
+    (args.out / "cage_depth.md").write_text(text)
     plot(results, args.out / "cage_depth.png")
-    print(to_markdown(results, args.dataset))
+    print(text)
 
 
 if __name__ == "__main__":

@@ -179,18 +179,28 @@ def test_the_near_boundary_set_straddles_c_cage_and_scores_both_networks() -> No
 
 
 
-def test_cage_depth_bins_rank_each_depth_of_cage_against_every_escape(tmp_path) -> None:
+@pytest.fixture(scope="module")
+def shipped_depth_scores() -> tuple:
+    """``sweeps.cage_depth.network_scores`` of the shipped mask network on the shipped data."""
+    from sweeps.cage_depth import network_scores
+    from sweeps.pretrained import SHIPPED
+
+    return network_scores("pretrained", str(ROOT / SHIPPED))
+
+
+def test_cage_depth_bins_rank_each_depth_of_cage_against_every_escape(
+        tmp_path, shipped_depth_scores) -> None:
     """Cages fall into the bin of their depth and escapes into none; on the shipped data both
     sets' bins together hold every cage once, each bin is scored against all the escapes, and
     the table and plot are written."""
-    from sweeps.cage_depth import depth_bins, network_scores, plot, to_markdown
+    from sweeps.cage_depth import depth_bins, plot, to_markdown
     from sweeps.pretrained import SHIPPED
 
     depth = np.array([0.0, 0.0, 0.4, 1.2, 1.5, 1.8, 2.5, 4.0, 7.0])
     bins = depth_bins(depth)
     assert [int(members.sum()) for _, members in bins] == [2, 1, 1, 1, 1]
     assert not any(members[:3].any() for _, members in bins)
-    results = {"pretrained": network_scores("pretrained", str(ROOT / SHIPPED))}
+    results = {"pretrained": shipped_depth_scores[0]}
     for rows in results["pretrained"].values():
         total = rows["all"]["n"]
         cages = round(total * rows["all"]["cage_fraction"])
@@ -199,3 +209,24 @@ def test_cage_depth_bins_rank_each_depth_of_cage_against_every_escape(tmp_path) 
     plot(results, tmp_path / "depth.png")
     assert (tmp_path / "depth.png").stat().st_size > 0
     assert "| (1, 1.5] |" in to_markdown(results, SHIPPED)
+
+
+def test_finer_labels_reproduce_the_dataset_at_factor_one_and_only_add_cages(
+        shipped_depth_scores) -> None:
+    """Relabelling at the dataset's own resolution gives its labels back; on a grid twice as
+    fine no shallow cage becomes an escape, and the network is scored against the new labels."""
+    from sweeps.cage_depth import finer_in_cage, finer_label_scores
+    from sweeps.pretrained import SHIPPED
+
+    root = str(ROOT / SHIPPED)
+    results, out, targets = shipped_depth_scores
+    in_cage = targets["in_cage"] > 0.5
+    items = np.concatenate([np.flatnonzero(in_cage)[:5], np.flatnonzero(~in_cage)[:5],
+                            np.flatnonzero(~in_cage & (targets["depth"] > 0))[:5]])
+    assert np.array_equal(finer_in_cage(root, items, 1.0), in_cage[items])
+    report = finer_label_scores({"pretrained": results}, {"pretrained": out}, targets, root, 2.0,
+                                np.random.default_rng(0))
+    assert report["cages of depth <= 1.5"]["n"] > 0
+    assert report["cages of depth <= 1.5"]["now escapes"] == 0
+    assert report["escapes of depth > 0"]["n"] == int((~in_cage & (targets["depth"] > 0)).sum())
+    assert 0 < report["pretrained"]["natural AP, finer labels"] <= 1

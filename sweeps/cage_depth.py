@@ -2,10 +2,10 @@
 before the mask networks tell it from an escape.
 
 A configuration's *depth* is ``(eps_col - q_cl) / tolerance``: how far the tools' clearance must
-shrink before the object gets out, in the labeller's error bounds (``tolerance``, about 0.3-0.4
-units, a third of an input pixel). The grid labeller puts a configuration in C_cage iff its
-depth exceeds 1; an escape's path starts at its own clearance, so nearly every escape has depth
-0. A cage of depth below 2 lies within one error bound of an escape's label.
+shrink before the object gets out, in the labeller's error bounds (``tolerance``, 0.27-0.50 units
+on the paper PC-band, under half an input pixel). The grid labeller puts a configuration in
+C_cage iff its depth exceeds 1; an escape's path starts at its own clearance, so nearly every
+escape has depth 0. A cage of depth below 2 lies within one error bound of an escape's label.
 
 Each mask network (``pretrained``, a weights file written by ``sweeps.pretrained``, or a
 ``train.py`` run folder) is scored on two sets of ``--dataset``: its natural test split (every

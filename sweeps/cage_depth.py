@@ -104,8 +104,8 @@ def finer_label_scores(results: dict[str, Any], outputs: dict[str, NDArray[np.fl
         "cages of depth <= 1.5": {"n": int(shallow.size),
                                   "now escapes": int((~finer_in_cage(dataset, shallow,
                                                                      factor)).sum())}}
+    zero = np.flatnonzero(~in_cage & (targets["depth"] <= 0))
     for name, out in outputs.items():
-        zero = np.flatnonzero(~in_cage & (targets["depth"] <= 0))
         top_zero = zero[np.argsort(-out[zero])[:200]]
         model = load_model(name, "mask")
         report[name] = {

@@ -77,6 +77,18 @@ def test_placement_heatmaps(tmp_path, tiny_checkpoints):
     assert row["heatmap_s"] > 0 and row["all_placements_s"] > 0
     assert (tmp_path / "placement.png").stat().st_size > 10_000
     assert r["threshold_mode"] == "absolute"
+    # every heatmap is kept: the test one gives back the row's counts, the val ones tuned
+    with np.load(tmp_path / r["heatmaps"]) as kept:
+        valid, idx = kept["test/0/valid"], kept["test/0/idx"]
+        assert valid.shape == (16, 16) and np.array_equal(np.flatnonzero(valid), idx)
+        assert int(kept["test/0/in_cage"].sum()) == row["true_region"]
+        assert str(kept["test/0/object"]) == row["object"]
+        caged = kept["test/0/in_cage"]  # C_cage iff the tools' clearance exceeds Q_cl by > tol
+        margin = kept["test/0/eps_col"] - kept["test/0/q_cl"]
+        tolerance = kept["test/0/tolerance"]
+        assert np.all(margin[caged] > tolerance[caged])
+        assert np.all(margin[~caged] <= tolerance[~caged])
+        assert any(name.startswith("val/") for name in kept.files)
 
 
 def test_placement_heatmaps_with_a_relative_threshold(tmp_path, tiny_checkpoints):

@@ -17,12 +17,16 @@ object: IoU of the predicted and true C_cage regions, Spearman rank correlation 
 network's Q_cl with the true Q_cl inside the true region, AUROC of ``p_cage`` for the true
 region, and the wall time of one heatmap (placement grid + pipeline on the collision-free
 placements; also the pipeline on all ``grid^2`` placements), medians of ``repeats``.
+Every heatmap (tuning and test) is kept in ``heatmaps.npz`` (:func:`save_heatmaps`), so other
+region rules can be scored on the same placements without labelling them again.
 """
 
 from __future__ import annotations
 
+import io
 import logging
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import matplotlib.pyplot as plt
@@ -33,6 +37,7 @@ from scipy.stats import mannwhitneyu, spearmanr
 from tqdm import tqdm
 
 from cagelearn.caging import label_batch
+from cagelearn.data.schema import atomic_write_bytes
 from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.scenes import ObjectScenes, split_objects
 from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD, median_seconds
@@ -45,6 +50,7 @@ from cagelearn.tools import ToolKind, tool_disks_per_tool
 log = logging.getLogger(__name__)
 
 FIGURE_FILE = "placement.png"
+HEATMAPS_FILE = "heatmaps.npz"
 CAGE_RGB = (0.42, 0.68, 0.84)  # C_cage cells of the mask panels (light blue)
 COLLISION_RGB = (0.62, 0.62, 0.62)
 OBJECT_DRAW_COLOUR = "#222222"
@@ -160,7 +166,8 @@ class HeatmapScene:
     """One object's heatmap: the base configuration (``row``, ``moved`` tool slot), the fixed
     tool disks, the moved tool's ``kind`` and angle, the grid, the flat indices ``idx`` of its
     collision-free placements and, on those, the pipeline's ``p_cage`` / ``q_net`` (clearance
-    network on all) and the labeller's ``in_cage`` / ``q_cl``."""
+    network on all) and the labeller's ``in_cage`` / ``q_cl`` / ``eps_col`` / ``tolerance``
+    (workspace units)."""
 
     scene: ObjectScenes
     row: int
@@ -174,6 +181,29 @@ class HeatmapScene:
     q_net: NDArray[np.float64]
     in_cage: NDArray[np.bool_]
     q_cl: NDArray[np.float64]
+    eps_col: NDArray[np.float64]
+    tolerance: NDArray[np.float64]
+
+
+HEATMAP_ARRAYS = ("idx", "p_cage", "q_net", "in_cage", "q_cl", "eps_col", "tolerance")
+"""The per-placement arrays of a :class:`HeatmapScene` that :func:`save_heatmaps` keeps."""
+
+
+def save_heatmaps(path: Path, heatmaps: dict[str, list[HeatmapScene]]) -> None:
+    """Write the heatmaps of each split (``{split: [heatmap, ...]}``) to one ``.npz``,
+    atomically: per heatmap ``<split>/<i>/<array>`` for :data:`HEATMAP_ARRAYS` (over its
+    collision-free placements, flat indices ``idx`` into the grid), ``<split>/<i>/valid``
+    ``(grid, grid)`` and ``<split>/<i>/object`` (the object's id)."""
+    arrays: dict[str, NDArray] = {}
+    for split, heats in heatmaps.items():
+        for i, heat in enumerate(heats):
+            key = f"{split}/{i}"
+            arrays |= {f"{key}/{name}": getattr(heat, name) for name in HEATMAP_ARRAYS}
+            arrays[f"{key}/valid"] = heat.grid.valid
+            arrays[f"{key}/object"] = np.array(heat.scene.record.id)
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    atomic_write_bytes(path, buffer.getvalue())
 
 
 class PlacementTask:
@@ -251,6 +281,7 @@ class PlacementTask:
         threshold = self.threshold if self.threshold is not None else pipe.threshold
         rng = np.random.default_rng(context.seed)
         threshold_source = "given" if self.threshold is not None else "pipeline"
+        kept: dict[str, list[HeatmapScene]] = {}
         if self.threshold is None and self.tune_split is not None:
             try:
                 tune_scenes = self._scenes(context, self.tune_split, self.tune_objects)
@@ -263,6 +294,7 @@ class PlacementTask:
             if tune_scenes:
                 tuning = self._heatmaps(pipe, tune_scenes, np.random.default_rng(
                     [context.seed, 1]), self.tune_split)
+                kept[self.tune_split] = tuning
                 threshold = best_mean_iou_threshold(
                     [region_scores(h.p_cage, self.threshold_mode) for h in tuning],
                     [h.in_cage for h in tuning])
@@ -271,7 +303,9 @@ class PlacementTask:
                 threshold_source = f"{self.tune_split} placements"
         rows, panels = [], []
         test_scenes = self._scenes(context, self.split, self.n_objects)
-        for heat in self._heatmaps(pipe, test_scenes, rng, self.split):
+        kept[self.split] = self._heatmaps(pipe, test_scenes, rng, self.split)
+        save_heatmaps(context.out_dir / HEATMAPS_FILE, kept)
+        for heat in kept[self.split]:
             result, panel = self._one_object(pipe, heat, threshold)
             rows.append(result)
             panels.append(panel)
@@ -288,6 +322,7 @@ class PlacementTask:
             "median_heatmap_s": float(np.median([r["heatmap_s"] for r in rows])),
             "median_all_placements_s": float(np.median([r["all_placements_s"] for r in rows])),
             "figure": FIGURE_FILE,
+            "heatmaps": HEATMAPS_FILE,
             "threshold": threshold,
             "threshold_mode": self.threshold_mode,
             "threshold_source": threshold_source,
@@ -346,7 +381,9 @@ class PlacementTask:
             labels += label_batch(obj, [grid.tools[k] for k in idx[start : start + LABEL_CHUNK]])
         return HeatmapScene(scene, row, moved, fixed, kind, theta, grid, idx, p_cage, q_net,
                             np.array([lab.in_cage for lab in labels], dtype=bool),
-                            np.array([lab.q_cl for lab in labels]))
+                            np.array([lab.q_cl for lab in labels]),
+                            np.array([lab.eps_col for lab in labels]),
+                            np.array([lab.tolerance for lab in labels]))
 
     def _one_object(
         self, pipe: CagePipeline, heat: HeatmapScene, threshold: float

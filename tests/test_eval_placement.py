@@ -98,3 +98,21 @@ def test_placement_heatmaps_with_a_relative_threshold(tmp_path, tiny_checkpoints
     assert r["threshold_source"] == "val placements"
     row = r["objects"][0]
     assert row["pred_region"] >= 1  # the best placement is always in a relative region
+
+
+def test_placement_heatmaps_with_the_fitted_rule(tmp_path, tiny_checkpoints):
+    r = run_eval("placement", tmp_path, tiny_checkpoints, "task.grid=16", "task.n_objects=2",
+                 "task.repeats=1", "task.threshold_mode=fitted", "task.tune_objects=2")
+    assert r["threshold_mode"] == "fitted" and r["threshold_source"] == "val placements"
+    assert r["fitted_rule"]["features"] == ["logit_p", "logit_p_below_top", "eps_col", "margin"]
+    assert 0 < r["threshold"] < 1 and len(r["fitted_rule"]["weights"]) == 4
+    # every rule tuned on the same val heatmaps and scored on the same test heatmaps; the
+    # run's own region is the fitted rule's
+    assert set(r["rules"]) == {"absolute", "relative", "fitted"}
+    assert r["rules"]["fitted"]["iou"] == [row["iou"] for row in r["objects"]]
+    assert r["rules"]["fitted"]["threshold"] == r["threshold"]
+
+
+def test_the_fitted_rule_refuses_a_given_threshold():
+    with pytest.raises(ValueError, match=r"'fitted' fits its rule.*threshold=0\.3"):
+        PlacementTask(threshold_mode="fitted", threshold=0.3)

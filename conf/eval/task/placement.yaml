@@ -7,6 +7,7 @@ grid: 64          # placements per side (grid x grid per heatmap, over the whole
 threshold: null     # p_cage threshold; null: the best mean IoU on the tune_split heatmaps
 tune_split: val     # whose placement heatmaps choose the threshold (null: the calibrated one)
 tune_objects: 6     # heatmaps (objects of tune_split) that choose it
-threshold_mode: absolute  # absolute: p_cage >= threshold; relative: >= threshold x heatmap max
+threshold_mode: absolute  # absolute: p_cage >= threshold; relative: >= threshold x heatmap max;
+                          # fitted: a logistic rule on p_cage, eps_col and predicted Q_cl, fit on tune_split
 repeats: 3        # timed runs per heatmap (median)
 split: test       # where the objects come from

@@ -7,12 +7,16 @@ membership and Q_cl; the grid labeller gives the ground truth. Placements whose 
 the object or a fixed tool, or leaves the workspace, are collisions (grey), judged
 geometrically and left out of every metric.
 
-The predicted region is ``p_cage >= threshold`` (``threshold_mode=absolute``) or
+The predicted region is ``p_cage >= threshold`` (``threshold_mode=absolute``),
 ``p_cage >= threshold * max p_cage`` over the heatmap's placements (``relative``: the
 placements nearly as likely caged as the heatmap's best, whatever the level of ``p_cage`` on
-that object); by default the threshold is the one with the best mean IoU on the heatmaps of
-``tune_objects`` val objects, made the same way (a grid beside a partial cage is far richer in
-C_cage than the sampler's configurations, to which ``p_cage`` is calibrated). Metrics per
+that object), or the fitted rule of :mod:`cagelearn.evaluation.region_rule` (``fitted``: a
+logistic model on ``p_cage``, the tools' clearance and the predicted Q_cl). By default the
+threshold is the one with the best mean IoU on the heatmaps of ``tune_objects`` val objects,
+made the same way (a grid beside a partial cage is far richer in C_cage than the sampler's
+configurations, to which ``p_cage`` is calibrated); the fitted rule is fit on them too. With
+tuning heatmaps, every rule is tuned and scored on the same test heatmaps (``rules`` in the
+results), so the rules compare paired. Metrics per
 object: IoU of the predicted and true C_cage regions, Spearman rank correlation of the clearance
 network's Q_cl with the true Q_cl inside the true region, AUROC of ``p_cage`` for the true
 region, and the wall time of one heatmap (placement grid + pipeline on the collision-free
@@ -37,8 +41,14 @@ from scipy.stats import mannwhitneyu, spearmanr
 from tqdm import tqdm
 
 from cagelearn.caging import label_batch
+from cagelearn.caging.grid import batch_clearance, grid_resolution
 from cagelearn.data.schema import atomic_write_bytes
 from cagelearn.evaluation.context import EvalContext
+from cagelearn.evaluation.region_rule import (
+    FittedRegionRule,
+    fit_region_rule,
+    placement_features,
+)
 from cagelearn.evaluation.scenes import ObjectScenes, split_objects
 from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD, median_seconds
 from cagelearn.geometry import WORKSPACE_HALF, Disks, signed_distance
@@ -56,7 +66,7 @@ COLLISION_RGB = (0.62, 0.62, 0.62)
 OBJECT_DRAW_COLOUR = "#222222"
 LABEL_CHUNK = 512  # ground-truth labels per progress step
 MAX_BASE_TRIES = 20  # C_cage rows tried for a base configuration whose moved tool matters
-THRESHOLD_MODES = ("absolute", "relative")
+THRESHOLD_MODES = ("absolute", "relative", "fitted")
 
 
 def region_scores(p_cage: NDArray[np.float64], mode: str) -> NDArray[np.float64]:
@@ -166,8 +176,9 @@ class HeatmapScene:
     """One object's heatmap: the base configuration (``row``, ``moved`` tool slot), the fixed
     tool disks, the moved tool's ``kind`` and angle, the grid, the flat indices ``idx`` of its
     collision-free placements and, on those, the pipeline's ``p_cage`` / ``q_net`` (clearance
-    network on all) and the labeller's ``in_cage`` / ``q_cl`` / ``eps_col`` / ``tolerance``
-    (workspace units)."""
+    network on all), the tools' clearance ``eps_col`` and the labeller's error bound
+    ``tolerance`` (workspace units; both from the disks alone, the labeller's floats), and the
+    labeller's ``in_cage`` / ``q_cl``."""
 
     scene: ObjectScenes
     row: int
@@ -179,14 +190,76 @@ class HeatmapScene:
     idx: NDArray[np.int64]
     p_cage: NDArray[np.float64]
     q_net: NDArray[np.float64]
-    in_cage: NDArray[np.bool_]
-    q_cl: NDArray[np.float64]
     eps_col: NDArray[np.float64]
     tolerance: NDArray[np.float64]
+    in_cage: NDArray[np.bool_]
+    q_cl: NDArray[np.float64]
 
 
-HEATMAP_ARRAYS = ("idx", "p_cage", "q_net", "in_cage", "q_cl", "eps_col", "tolerance")
+HEATMAP_ARRAYS = ("idx", "p_cage", "q_net", "eps_col", "tolerance", "in_cage", "q_cl")
 """The per-placement arrays of a :class:`HeatmapScene` that :func:`save_heatmaps` keeps."""
+
+
+def heatmap_features(heat: HeatmapScene) -> NDArray[np.float64]:
+    """The fitted rule's features ``(B, 4)`` of a heatmap's collision-free placements."""
+    return placement_features(heat.p_cage, heat.q_net, heat.eps_col, heat.tolerance)
+
+
+@dataclass(frozen=True)
+class ThresholdRule:
+    """The region ``region_scores(p_cage, mode) >= threshold`` (``absolute`` / ``relative``)."""
+
+    mode: str
+    threshold: float
+
+    def region(self, heat: HeatmapScene) -> NDArray[np.bool_]:
+        return region_scores(heat.p_cage, self.mode) >= self.threshold
+
+
+@dataclass(frozen=True)
+class FittedRule:
+    """The region of the fitted rule (:mod:`cagelearn.evaluation.region_rule`)."""
+
+    rule: FittedRegionRule
+
+    @property
+    def threshold(self) -> float:
+        return self.rule.threshold
+
+    def region(self, heat: HeatmapScene) -> NDArray[np.bool_]:
+        if heat.idx.size == 0:
+            return np.zeros(0, dtype=bool)
+        return self.rule.probability(heatmap_features(heat)) >= self.rule.threshold
+
+
+def tune_rule(mode: str, tuning: list[HeatmapScene]) -> ThresholdRule | FittedRule:
+    """The rule of ``mode`` with the best mean IoU on the ``tuning`` heatmaps (the fitted rule:
+    fit on their placements, then its threshold chosen so)."""
+    truths = [h.in_cage for h in tuning]
+    if mode == "fitted":
+        return FittedRule(fit_region_rule([heatmap_features(h) for h in tuning], truths,
+                                          best_mean_iou_threshold))
+    return ThresholdRule(mode, best_mean_iou_threshold(
+        [region_scores(h.p_cage, mode) for h in tuning], truths))
+
+
+def compare_rules(tuning: list[HeatmapScene], test: list[HeatmapScene]) -> dict[str, Any]:
+    """Every rule of :data:`THRESHOLD_MODES` tuned on ``tuning`` and scored on ``test``:
+    ``{mode: {threshold, mean_iou, iou (per test heatmap, None where both regions are
+    empty)}}`` (a mode that cannot be tuned, e.g. fitted on heatmaps of one class, is left
+    out)."""
+    compared = {}
+    for mode in THRESHOLD_MODES:
+        try:
+            rule = tune_rule(mode, tuning)
+        except ValueError as error:
+            log.warning("placement rule %r not compared: %s", mode, error)
+            continue
+        ious = [region_iou(rule.region(h), h.in_cage) for h in test]
+        known = [v for v in ious if v is not None]
+        compared[mode] = {"threshold": rule.threshold, "iou": ious,
+                          "mean_iou": float(np.mean(known)) if known else None}
+    return compared
 
 
 def save_heatmaps(path: Path, heatmaps: dict[str, list[HeatmapScene]]) -> None:
@@ -251,6 +324,10 @@ class PlacementTask:
                              f"{threshold_mode!r}")
         if threshold_mode == "relative" and threshold is None and tune_split is None:
             raise ValueError("threshold_mode='relative' needs a threshold or a tune_split")
+        if threshold_mode == "fitted" and (threshold is not None or tune_split is None):
+            raise ValueError(f"threshold_mode='fitted' fits its rule and threshold on the "
+                             f"tune_split heatmaps: it needs a tune_split and no threshold, got "
+                             f"tune_split={tune_split!r}, threshold={threshold!r}")
         if threshold_mode == "relative" and threshold is not None and not 0 < threshold <= 1:
             raise ValueError(f"a relative threshold must lie in (0, 1], got {threshold!r}")
         self.threshold_mode = threshold_mode
@@ -276,44 +353,34 @@ class PlacementTask:
                 for scene in tqdm(scenes, desc=f"placement heatmaps ({split})", unit="object")]
 
     def run(self, context: EvalContext) -> dict[str, Any]:
-        relative = self.threshold_mode == "relative"
-        pipe = context.pipeline(None if relative else self.threshold)
-        threshold = self.threshold if self.threshold is not None else pipe.threshold
-        rng = np.random.default_rng(context.seed)
-        threshold_source = "given" if self.threshold is not None else "pipeline"
-        kept: dict[str, list[HeatmapScene]] = {}
-        if self.threshold is None and self.tune_split is not None:
-            try:
-                tune_scenes = self._scenes(context, self.tune_split, self.tune_objects)
-            except ValueError as error:  # no partial cage to tune on: keep the pipeline's
-                if relative:  # the pipeline's threshold is a p_cage level, not a fraction
-                    raise ValueError(f"threshold_mode='relative' needs tuning heatmaps or a "
-                                     f"given threshold: {error}") from error
-                log.warning("placement threshold not tuned: %s", error)
-                tune_scenes = []
-            if tune_scenes:
-                tuning = self._heatmaps(pipe, tune_scenes, np.random.default_rng(
-                    [context.seed, 1]), self.tune_split)
-                kept[self.tune_split] = tuning
-                threshold = best_mean_iou_threshold(
-                    [region_scores(h.p_cage, self.threshold_mode) for h in tuning],
-                    [h.in_cage for h in tuning])
-                if not relative:
-                    pipe = pipe.with_threshold(threshold)
-                threshold_source = f"{self.tune_split} placements"
-        rows, panels = [], []
+        mode = self.threshold_mode
+        pipe = context.pipeline(self.threshold if mode == "absolute" else None)
+        tuning = self._tuning_heatmaps(context, pipe)
+        rule: ThresholdRule | FittedRule
+        if self.threshold is not None:
+            rule, source = ThresholdRule(mode, self.threshold), "given"
+        elif tuning:
+            rule, source = tune_rule(mode, tuning), f"{self.tune_split} placements"
+        else:
+            rule, source = ThresholdRule(mode, pipe.threshold), "pipeline"
+        if mode == "absolute":
+            pipe = pipe.with_threshold(rule.threshold)
+        elif mode == "fitted":  # its features need the clearance network on every placement
+            pipe = pipe.with_threshold(WORST_CASE_THRESHOLD)
         test_scenes = self._scenes(context, self.split, self.n_objects)
-        kept[self.split] = self._heatmaps(pipe, test_scenes, rng, self.split)
-        save_heatmaps(context.out_dir / HEATMAPS_FILE, kept)
-        for heat in kept[self.split]:
-            result, panel = self._one_object(pipe, heat, threshold)
+        test = self._heatmaps(pipe, test_scenes, np.random.default_rng(context.seed), self.split)
+        save_heatmaps(context.out_dir / HEATMAPS_FILE,
+                      {self.tune_split: tuning, self.split: test} if tuning else {self.split: test})
+        rows, panels = [], []
+        for heat in test:
+            result, panel = self._one_object(pipe, heat, rule.region(heat))
             rows.append(result)
             panels.append(panel)
         figure = placement_figure(panels)
         save_figure(figure, context.out_dir / FIGURE_FILE)
         ious = [r["iou"] for r in rows if r["iou"] is not None]
         rhos = [r["spearman_q_cl"] for r in rows if r["spearman_q_cl"] is not None]
-        return {
+        results = {
             "grid": self.grid,
             "placements_per_heatmap": self.grid**2,
             "objects": rows,
@@ -323,19 +390,43 @@ class PlacementTask:
             "median_all_placements_s": float(np.median([r["all_placements_s"] for r in rows])),
             "figure": FIGURE_FILE,
             "heatmaps": HEATMAPS_FILE,
-            "threshold": threshold,
-            "threshold_mode": self.threshold_mode,
-            "threshold_source": threshold_source,
+            "threshold": rule.threshold,
+            "threshold_mode": mode,
+            "threshold_source": source,
         }
+        if isinstance(rule, FittedRule):
+            results["fitted_rule"] = rule.rule.to_dict()
+        if tuning and self.threshold is None:
+            results["rules"] = compare_rules(tuning, test)
+        return results
+
+    def _tuning_heatmaps(self, context: EvalContext, pipe: CagePipeline) -> list[HeatmapScene]:
+        """The ``tune_split`` heatmaps that choose the rule (none with a given threshold)."""
+        if self.threshold is not None or self.tune_split is None:
+            return []
+        try:
+            scenes = self._scenes(context, self.tune_split, self.tune_objects)
+        except ValueError as error:  # no partial cage to tune on: keep the pipeline's
+            if self.threshold_mode != "absolute":  # its threshold is a p_cage level
+                alternative = " or a given threshold" if self.threshold_mode == "relative" else ""
+                raise ValueError(f"threshold_mode={self.threshold_mode!r} needs tuning "
+                                 f"heatmaps{alternative}: {error}") from error
+            log.warning("placement threshold not tuned: %s", error)
+            return []
+        return self._heatmaps(pipe, scenes, np.random.default_rng([context.seed, 1]),
+                              self.tune_split)
 
     def _heatmap(
         self, pipe: CagePipeline, obj: Disks, fixed: Disks, kind: ToolKind, theta: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """What one heatmap costs: the placement grid, then the pipeline on its collision-free
-        placements; ``p_cage`` and ``q_cl`` of those."""
+        placements (and, for the fitted rule, their tools' clearance); ``p_cage`` and ``q_cl``
+        of those."""
         grid = placement_grid(obj, fixed, kind, theta, self.grid)
-        return pipe.evaluate_batch(obj, [t for t, ok in zip(grid.tools, grid.valid.flat,
-                                                            strict=True) if ok])
+        tools = [t for t, ok in zip(grid.tools, grid.valid.flat, strict=True) if ok]
+        if self.threshold_mode == "fitted":
+            batch_clearance(obj, tools)
+        return pipe.evaluate_batch(obj, tools)
 
     def _base_configuration(
         self, scene: ObjectScenes, rng: np.random.Generator
@@ -362,8 +453,8 @@ class PlacementTask:
         self, pipe: CagePipeline, scene: ObjectScenes, rng: np.random.Generator
     ) -> HeatmapScene:
         """One object's heatmap: a random C_cage base configuration, a random tool of it moved
-        over the grid, the pipeline's raw outputs and the labeller's truth on every
-        collision-free placement."""
+        over the grid, the pipeline's raw outputs, the tools' clearance and the labeller's
+        truth on every collision-free placement."""
         obj = scene.record.disks
         row, moved = self._base_configuration(scene, rng)
         kind_ids, poses = scene.configs.kind_ids[row], scene.configs.poses[row].astype(np.float64)
@@ -374,22 +465,23 @@ class PlacementTask:
         theta = float(poses[moved, 2])
         grid = placement_grid(obj, fixed, kind, theta, self.grid)
         idx = np.flatnonzero(grid.valid.reshape(-1))
-        p_cage, q_net = pipe.with_threshold(WORST_CASE_THRESHOLD).evaluate_batch(
-            obj, [grid.tools[k] for k in idx])
+        tools = [grid.tools[k] for k in idx]
+        p_cage, q_net = pipe.with_threshold(WORST_CASE_THRESHOLD).evaluate_batch(obj, tools)
+        eps_col = batch_clearance(obj, tools)  # the labeller's floats, without labelling
+        tolerance = np.full(idx.size, grid_resolution(obj).tolerance)
         labels = []
         for start in range(0, idx.size, LABEL_CHUNK):
-            labels += label_batch(obj, [grid.tools[k] for k in idx[start : start + LABEL_CHUNK]])
+            labels += label_batch(obj, tools[start : start + LABEL_CHUNK])
         return HeatmapScene(scene, row, moved, fixed, kind, theta, grid, idx, p_cage, q_net,
+                            eps_col, tolerance,
                             np.array([lab.in_cage for lab in labels], dtype=bool),
-                            np.array([lab.q_cl for lab in labels]),
-                            np.array([lab.eps_col for lab in labels]),
-                            np.array([lab.tolerance for lab in labels]))
+                            np.array([lab.q_cl for lab in labels]))
 
     def _one_object(
-        self, pipe: CagePipeline, heat: HeatmapScene, threshold: float
+        self, pipe: CagePipeline, heat: HeatmapScene, region: NDArray[np.bool_]
     ) -> tuple[dict[str, Any], dict[str, Any]]:
-        """Metrics and figure panel of one object's heatmap, its region at ``threshold``
-        (applied to :func:`region_scores`)."""
+        """Metrics and figure panel of one object's heatmap and its predicted ``region`` (over
+        the collision-free placements ``heat.idx``)."""
         obj, grid, idx, p_cage, q_net = heat.scene.record.disks, heat.grid, heat.idx, \
             heat.p_cage, heat.q_net
         heatmap_s = median_seconds(
@@ -398,8 +490,7 @@ class PlacementTask:
         in_cage = heat.in_cage
         shape = grid.valid.shape
         maps = PlacementMaps(
-            pred_cage=_scatter(idx, region_scores(p_cage, self.threshold_mode) >= threshold,
-                               shape, False),
+            pred_cage=_scatter(idx, region, shape, False),
             pred_q=_scatter(idx, q_net, shape, np.nan),
             true_cage=_scatter(idx, in_cage, shape, False),
             true_q=_scatter(idx, heat.q_cl, shape, np.nan),

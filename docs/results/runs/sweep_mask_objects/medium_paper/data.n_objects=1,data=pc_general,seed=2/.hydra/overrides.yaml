@@ -1,0 +1,5 @@
+- data=pc_general
+- data.n_objects=1
+- +sweep=mask_objects
+- scale=medium_paper
+- seed=2

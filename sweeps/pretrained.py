@@ -47,18 +47,19 @@ from cagelearn.models.scores import scores_of, split_scores
 
 CPU_BAND = "outputs/datasets/pc_band-cpu"
 PAPER_BAND = "outputs/datasets/pc_band-paper"
-DATASETS = {"mask": CPU_BAND, "clearance": PAPER_BAND, "vae": CPU_BAND}
-"""The dataset each shipped network trains on (``--dataset`` overrides it). The mask network
-trained on the paper-size PC-band scores better on every held-out table but lowers the
-placement task's IoU (0.52 to 0.21, docs/pretrained.md), so the shipped one stays the cpu
-preset's."""
+DATASETS = {"mask": PAPER_BAND, "clearance": PAPER_BAND, "vae": CPU_BAND}
+"""The dataset each shipped network trains on (``--dataset`` overrides it): the paper-size
+PC-band for both networks (the mask network since 2026-12-24, when it scored better on every
+held-out table and, with the fitted placement rule, as well on placement; docs/pretrained.md),
+the cpu preset for the VAE."""
 SHIPPED = "data/pc_band"
 """The fixed subset the test suite re-scores: the shipped data's test split (its objects are
 test objects of the cpu and paper presets too: the split is prefix-stable)."""
 
-STEPS = {"mask": 24_000, "clearance": 24_000}
-"""Training steps of the mask and clearance networks (48x the 500-step smoke budget):
-both still gained more than their val noise from 6,000 to 12,000 steps."""
+STEPS = {"mask": 48_000, "clearance": 24_000}
+"""Training steps of the mask and clearance networks (early stopping may end them sooner):
+both still gained more than their val noise from 6,000 to 12,000 steps, and the mask network
+on the paper-size PC-band from 24,000 to its early stop at 44,500 (val AUROC 0.9903 -> 0.9918)."""
 
 VAE_EPOCHS = 40
 HALF_TOLERANCE = 1e-4
@@ -388,7 +389,8 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
         "dtype": dtype,
         "card": f"{task}.md",
         "command": f"python -m sweeps.pretrained --task {task}"
-                   + (f" --dataset {dataset}" if dataset != DATASETS[task] else ""),
+                   + (f" --dataset {dataset}" if dataset != DATASETS[task] else "")
+                   + (f" --steps {steps}" if task != "vae" and steps != STEPS[task] else ""),
         "overrides": [o for o in overrides if not o.startswith("hydra.run.dir")],
         "dataset": {"root": dataset, "description": describe(dataset)},
         "global_step": metrics["global_step"],

@@ -76,7 +76,7 @@ def test_placement_heatmaps(tmp_path, tiny_checkpoints):
     assert row["iou"] is None or 0 <= row["iou"] <= 1
     assert row["heatmap_s"] > 0 and row["all_placements_s"] > 0
     assert (tmp_path / "placement.png").stat().st_size > 10_000
-    assert r["threshold_mode"] == "absolute"
+    assert r["threshold_mode"] == "fitted"  # the default
     # every heatmap is kept: the test one gives back the row's counts, the val ones tuned
     with np.load(tmp_path / r["heatmaps"]) as kept:
         valid, idx = kept["test/0/valid"], kept["test/0/idx"]

@@ -4,10 +4,10 @@ _target_: cagelearn.evaluation.placement.PlacementTask
 n_objects: 3      # novel (split) objects with a C_cage configuration of n_tools tools
 n_tools: 4        # tools of the base configuration; n_tools - 1 stay fixed
 grid: 64          # placements per side (grid x grid per heatmap, over the whole workspace)
-threshold: null     # p_cage threshold; null: the best mean IoU on the tune_split heatmaps
+threshold: null     # p_cage threshold (absolute / relative); null: the best mean IoU on the tune_split heatmaps
 tune_split: val     # whose placement heatmaps choose the threshold (null: the calibrated one)
 tune_objects: 6     # heatmaps (objects of tune_split) that choose it
-threshold_mode: absolute  # absolute: p_cage >= threshold; relative: >= threshold x heatmap max;
-                          # fitted: a logistic rule on p_cage, eps_col and predicted Q_cl, fit on tune_split
+threshold_mode: fitted    # fitted: a logistic rule on p_cage, eps_col and predicted Q_cl, fit on tune_split;
+                          # absolute: p_cage >= threshold; relative: >= threshold x heatmap max
 repeats: 3        # timed runs per heatmap (median)
 split: test       # where the objects come from

@@ -298,7 +298,9 @@ class PlacementTask:
             placement grid beside a partial cage is in C_cage far more often than the sampler's
             configurations, so the natural-prevalence threshold would call too little caged).
         tune_objects: heatmaps (objects of ``tune_split``) that choose the threshold.
-        threshold_mode: ``absolute`` (the region is ``p_cage >= threshold``) or ``relative``
+        threshold_mode: ``fitted`` (the default: the logistic rule of
+            :mod:`cagelearn.evaluation.region_rule` fit on the ``tune_split`` heatmaps; takes
+            no threshold), ``absolute`` (the region is ``p_cage >= threshold``) or ``relative``
             (``p_cage >= threshold * max p_cage`` on the heatmap; needs a given threshold in
             (0, 1] or a ``tune_split``).
     """
@@ -306,7 +308,7 @@ class PlacementTask:
     def __init__(
         self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float | None = None,
         repeats: int = 3, split: str = "test", tune_split: str | None = "val",
-        tune_objects: int = 6, threshold_mode: str = "absolute",
+        tune_objects: int = 6, threshold_mode: str = "fitted",
     ) -> None:
         if not isinstance(n_objects, int) or n_objects < 1:
             raise ValueError(f"n_objects must be a positive int, got {n_objects!r}")

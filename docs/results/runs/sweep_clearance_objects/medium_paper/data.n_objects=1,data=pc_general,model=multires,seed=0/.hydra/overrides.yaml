@@ -1,0 +1,6 @@
+- data=pc_general
+- model=multires
+- data.n_objects=1
+- +sweep=clearance_objects
+- scale=medium_paper
+- seed=0

@@ -1,0 +1,6 @@
+- data=pc_general
+- model=singleres
+- data.n_objects=10
+- +sweep=clearance_objects
+- scale=medium_paper
+- seed=1

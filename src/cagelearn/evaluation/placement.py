@@ -398,7 +398,7 @@ class PlacementTask:
         }
         if isinstance(rule, FittedRule):
             results["fitted_rule"] = rule.rule.to_dict()
-        if tuning and self.threshold is None:
+        if tuning:  # (none with a given threshold)
             results["rules"] = compare_rules(tuning, test)
         return results
 

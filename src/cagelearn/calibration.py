@@ -38,7 +38,8 @@ def logit(p: ArrayLike) -> NDArray[np.float64]:
     return np.log(q) - np.log1p(-q)
 
 
-def _sigmoid(z: NDArray[np.float64]) -> NDArray[np.float64]:
+def sigmoid(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``1 / (1 + exp(-z))``, without overflow for large ``|z|``."""
     return 0.5 * (1 + np.tanh(0.5 * z))
 
 
@@ -75,14 +76,14 @@ class Calibration:
 
     def __call__(self, p: ArrayLike) -> NDArray[np.float64]:
         """Calibrated probabilities, same shape as the raw probabilities ``p``."""
-        return _sigmoid(self.scale * logit(p) + self.bias)
+        return sigmoid(self.scale * logit(p) + self.bias)
 
     def at_prevalence(self, prevalence: float) -> Calibration:
         """This calibration moved to C_cage fraction ``prevalence`` by the logit prior shift
         (the threshold is moved with it, so the same configurations are called caged)."""
         prevalence = _check_prevalence("prevalence", prevalence)
         shift = float(logit(prevalence) - logit(self.prevalence))
-        threshold = float(_sigmoid(logit(self.threshold) + shift))
+        threshold = float(sigmoid(logit(self.threshold) + shift))
         return replace(self, bias=self.bias + shift, prevalence=prevalence,
                        threshold=min(max(threshold, _EPS), 1 - _EPS))
 
@@ -119,7 +120,7 @@ def fit_calibration(p: ArrayLike, in_cage: ArrayLike) -> Calibration:
         a, b = params
         t = a * z + b
         nll = np.logaddexp(0.0, t) - y * t  # -log-likelihood per item
-        r = _sigmoid(t) - y
+        r = sigmoid(t) - y
         return float(nll.mean()), np.array([np.mean(r * z), np.mean(r)])
 
     start = np.array([1.0, float(logit(prevalence) - np.mean(z))])

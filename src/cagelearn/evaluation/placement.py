@@ -243,18 +243,27 @@ def tune_rule(mode: str, tuning: list[HeatmapScene]) -> ThresholdRule | FittedRu
         [region_scores(h.p_cage, mode) for h in tuning], truths))
 
 
-def compare_rules(tuning: list[HeatmapScene], test: list[HeatmapScene]) -> dict[str, Any]:
-    """Every rule of :data:`THRESHOLD_MODES` tuned on ``tuning`` and scored on ``test``:
-    ``{mode: {threshold, mean_iou, iou (per test heatmap, None where both regions are
-    empty)}}`` (a mode that cannot be tuned, e.g. fitted on heatmaps of one class, is left
-    out)."""
-    compared = {}
+def tune_rules(tuning: list[HeatmapScene], required: str) -> dict[str, ThresholdRule | FittedRule]:
+    """Every rule of :data:`THRESHOLD_MODES` tuned on the ``tuning`` heatmaps. The ``required``
+    mode's failure raises; another mode that cannot be tuned (e.g. fitted on heatmaps of one
+    class) is left out with a warning."""
+    rules: dict[str, ThresholdRule | FittedRule] = {}
     for mode in THRESHOLD_MODES:
         try:
-            rule = tune_rule(mode, tuning)
+            rules[mode] = tune_rule(mode, tuning)
         except ValueError as error:
+            if mode == required:
+                raise
             log.warning("placement rule %r not compared: %s", mode, error)
-            continue
+    return rules
+
+
+def compare_rules(rules: dict[str, ThresholdRule | FittedRule],
+                  test: list[HeatmapScene]) -> dict[str, Any]:
+    """Each rule scored on the ``test`` heatmaps: ``{mode: {threshold, mean_iou, iou (per test
+    heatmap, None where both regions are empty)}}``."""
+    compared = {}
+    for mode, rule in rules.items():
         ious = [region_iou(rule.region(h), h.in_cage) for h in test]
         known = [v for v in ious if v is not None]
         compared[mode] = {"threshold": rule.threshold, "iou": ious,
@@ -359,10 +368,11 @@ class PlacementTask:
         pipe = context.pipeline(self.threshold if mode == "absolute" else None)
         tuning = self._tuning_heatmaps(context, pipe)
         rule: ThresholdRule | FittedRule
+        rules = tune_rules(tuning, mode) if tuning else {}  # (no tuning with a given threshold)
         if self.threshold is not None:
             rule, source = ThresholdRule(mode, self.threshold), "given"
         elif tuning:
-            rule, source = tune_rule(mode, tuning), f"{self.tune_split} placements"
+            rule, source = rules[mode], f"{self.tune_split} placements"
         else:
             rule, source = ThresholdRule(mode, pipe.threshold), "pipeline"
         if mode == "absolute":
@@ -398,8 +408,8 @@ class PlacementTask:
         }
         if isinstance(rule, FittedRule):
             results["fitted_rule"] = rule.rule.to_dict()
-        if tuning:  # (none with a given threshold)
-            results["rules"] = compare_rules(tuning, test)
+        if rules:
+            results["rules"] = compare_rules(rules, test)
         return results
 
     def _tuning_heatmaps(self, context: EvalContext, pipe: CagePipeline) -> list[HeatmapScene]:

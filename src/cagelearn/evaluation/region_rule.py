@@ -19,13 +19,13 @@ there. The features, per placement:
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from cagelearn.calibration import logit
+from cagelearn.calibration import logit, sigmoid
 
 FEATURE_NAMES = ("logit_p", "logit_p_below_top", "eps_col", "margin")
 L2 = 1e-3  # ridge on the standardised weights (not the bias), per placement
@@ -43,10 +43,6 @@ def placement_features(p_cage: NDArray[np.float64], q_net: NDArray[np.float64],
     return np.stack([z, z - z.max(), eps_col, eps_col - np.maximum(q_net, 0) - tolerance], 1)
 
 
-def _sigmoid(z: NDArray[np.float64]) -> NDArray[np.float64]:
-    return 0.5 * (1 + np.tanh(0.5 * z))
-
-
 @dataclass(frozen=True, eq=False)
 class FittedRegionRule:
     """``P(C_cage) = sigmoid(weights . (x - mean) / scale + bias)`` on the features ``x``; the
@@ -60,7 +56,7 @@ class FittedRegionRule:
 
     def probability(self, features: NDArray[np.float64]) -> NDArray[np.float64]:
         """``P(C_cage)`` ``(B,)`` of placements with ``features`` ``(B, 4)``."""
-        return _sigmoid((features - self.mean) / self.scale @ self.weights + self.bias)
+        return sigmoid((features - self.mean) / self.scale @ self.weights + self.bias)
 
     def to_dict(self) -> dict[str, Any]:
         """The rule as plain numbers (``results.json``)."""
@@ -82,7 +78,7 @@ def fit_logistic(x: NDArray[np.float64], y: NDArray[np.bool_], l2: float = L2,
     penalty = np.diag([2 * l2] * f + [0.0])
     theta = np.zeros(f + 1)
     for _ in range(NEWTON_STEPS):
-        p = _sigmoid(design @ theta)
+        p = sigmoid(design @ theta)
         gradient = design.T @ (p - y) / n + penalty @ theta
         hessian = (design * (p * (1 - p))[:, None]).T @ design / n + penalty
         step = np.linalg.solve(hessian, gradient)
@@ -105,4 +101,4 @@ def fit_region_rule(features: list[NDArray[np.float64]], truths: list[NDArray[np
     weights, bias = fit_logistic((x - mean) / scale, np.concatenate(truths))
     rule = FittedRegionRule(mean, scale, weights, bias, threshold=0.5)
     threshold = choose_threshold([rule.probability(f) for f in features], truths)
-    return FittedRegionRule(mean, scale, weights, bias, float(threshold))
+    return replace(rule, threshold=float(threshold))

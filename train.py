@@ -2,9 +2,10 @@
 
 Composes ``conf/train.yaml`` (groups data, model, task, trainer, logger, callbacks, paths, hydra,
 experiment, debug; see docs/training.md), seeds everything, builds the DataModule, the
-LightningModule, callbacks, loggers and Trainer from their ``_target_``, fits (resuming exactly
-from ``ckpt_path`` if given), tests the best checkpoint and writes ``metrics.json`` beside the
-run's config (``.hydra/config.yaml``) in the run directory. Returns the best value of the
+LightningModule, callbacks, loggers and Trainer from their ``_target_``, fits (from the network
+weights of ``init_from`` if given; resuming exactly from ``ckpt_path`` if given), tests the best
+checkpoint and writes ``metrics.json`` beside the run's config (``.hydra/config.yaml``) in the
+run directory. Returns the best value of the
 monitored metric (``task.monitor``) for Hydra sweepers.
 """
 
@@ -30,7 +31,7 @@ from lightning.pytorch.loggers import Logger, TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 
 from cagelearn.callbacks import RandomState, TrainingThroughput
-from cagelearn.checkpoints import read_checkpoint, store_calibration
+from cagelearn.checkpoints import read_checkpoint, store_calibration, warm_start
 from cagelearn.runtime import resolve_num_threads
 
 log = logging.getLogger(__name__)
@@ -94,7 +95,9 @@ class ResumeConflict(ValueError):
 def check_or_record_config(out_dir: Path, cfg: DictConfig) -> None:
     """Record the run's config in ``out_dir/run_config.yaml`` (first start), or refuse to resume
     into a directory recorded with another one (:class:`ResumeConflict` naming the differing
-    keys)."""
+    keys; keys added to ``conf/`` since the recorded run count at their old value,
+    :mod:`cagelearn.config_keys`)."""
+    from cagelearn.config_keys import with_added_keys
     from cagelearn.data.schema import atomic_write_bytes
     from cagelearn.report.seeds import flatten
 
@@ -105,8 +108,9 @@ def check_or_record_config(out_dir: Path, cfg: DictConfig) -> None:
         out_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(path, OmegaConf.to_yaml(OmegaConf.create(config)).encode())
         return
-    recorded = flatten(OmegaConf.to_container(OmegaConf.load(path), resolve=False))
-    current = flatten(config)
+    recorded = with_added_keys(flatten(OmegaConf.to_container(OmegaConf.load(path),
+                                                              resolve=False)))
+    current = with_added_keys(flatten(config))
     differ = sorted(k for k in recorded.keys() | current.keys()
                     if repr(recorded.get(k)) != repr(current.get(k)))
     if differ:
@@ -170,6 +174,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     if ckpt_path is not None:
         read_checkpoint(ckpt_path, task=cfg.task.name)  # fail fast on a bad file
     model = instantiate(cfg.model)
+    if cfg.get("init_from") is not None:
+        log.info("warm start from %s", warm_start(model, cfg.init_from))
     callbacks = with_exact_resume(instantiate_all(cfg.get("callbacks")))
     loggers = instantiate_all(cfg.get("logger"))
     trainer: lightning.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers)

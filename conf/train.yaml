@@ -20,6 +20,8 @@ task_name: train          # names the Hydra run directory: outputs/hydra/<task_n
 tags: [dev]               # free-form labels, logged with the config
 seed: 0                   # lightning.seed_everything(seed, workers=True); also the data split seed
 ckpt_path: null           # a checkpoint to resume from exactly (model, optimizer, loops, callbacks)
+init_from: null           # warm start: a checkpoint, run dir or "pretrained" whose network weights
+                          # start training (a fresh optimizer at step 0: fine-tuning, annealing)
 resume: false             # true (the sweeps): a run whose output dir holds metrics.json is skipped,
                           # one with checkpoints/last.ckpt resumes from it (rerun a killed sweep)
 train: true               # fit the model

@@ -10,7 +10,10 @@ splits) and on the held-out real meshes:
   configurations with one tool moved about a tool radius); each network calibrated on the
   dataset's natural val split by the procedure of ``train.py`` (``cagelearn.models.calibrate``)
   and scored on its natural test split (AP, AUROC, calibrated ECE, and the balanced ECE after
-  the prior shift);
+  the prior shift); and the natural val split's AP (where a choice between candidates is
+  made: AP does not change under calibration). The natural test AP of both networks gets a
+  percentile bootstrap over test objects, and their paired difference
+  (``cagelearn.models.object_bootstrap``);
 - clearance: MSE / MAE on the C_cage test configurations per source, on the held-out meshes and
   on the near-boundary set's C_cage configurations.
 
@@ -25,10 +28,15 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from cagelearn.checkpoints import PRETRAINED_DIR, load_model
 from cagelearn.data.datamodule import CageDataModule
-from cagelearn.models.calibrate import calibrate_mask
-from cagelearn.models.scores import split_scores
+from cagelearn.models.calibrate import calibrate_mask, predict_probabilities
+from cagelearn.models.lit import CageLitModule
+from cagelearn.models.object_bootstrap import RankedLabels, compare_ap, weighted_average_precision
+from cagelearn.models.scores import predict, split_scores
 from sweeps.pretrained import PAPER_BAND, held_out_scores, near_boundary_scores
 
 HIGHER_IS_BETTER = {"auroc": True, "ap": True, "mse": False, "mae": False, "ece": False}
@@ -54,9 +62,36 @@ def score_rows(task: str, weights: Path, dataset: str) -> dict[str, float]:
     for group, values in near_boundary_scores(task, model, dataset).items():
         rows.update({f"near-boundary test {group} {k}": values[k] for k in keys})
     if task == "mask":
-        metrics = calibrate_mask(model, CageDataModule(root=dataset, task="mask", seed=0)).metrics
+        data = CageDataModule(root=dataset, task="mask", seed=0)
+        metrics = calibrate_mask(model, data).metrics
         rows.update({name: metrics[key] for name, key in MASK_CALIBRATION_ROWS.items()})
+        p, y = predict_probabilities(model, data.natural_dataloader("val"))
+        rows["natural val AP"] = weighted_average_precision(
+            RankedLabels.of(p, y, np.zeros(y.size, np.int64)), np.ones(y.size))
     return rows
+
+
+def natural_test_predictions(model: CageLitModule, dataset: str
+                             ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+    """Raw ``p_cage``, 0/1 labels and object indices ``(N,)`` of the natural test split."""
+    loader = CageDataModule(root=dataset, task="mask", seed=0).natural_dataloader("test")
+    p, targets = predict(model, loader)
+    return p, targets["in_cage"].round().astype(np.int64), targets["object_index"].astype(
+        np.int64)
+
+
+def natural_ap_bootstrap(shipped: Path, candidate: Path, dataset: str) -> dict[str, Any]:
+    """The natural test AP of both mask networks with percentile intervals over test objects,
+    and ``candidate − shipped`` paired on the same resampled objects."""
+    p_a, y, objects = natural_test_predictions(load_model(shipped, "mask"), dataset)
+    p_b, y_b, _ = natural_test_predictions(load_model(candidate, "mask"), dataset)
+    if not np.array_equal(y, y_b):
+        raise RuntimeError("the natural test split was read differently for the two networks")
+    result = compare_ap(p_a, p_b, y, objects, seed=0)
+    return {"shipped": result.a.as_dict(), "candidate": result.b.as_dict(),
+            "candidate_minus_shipped": result.difference.as_dict(),
+            "objects": int(np.unique(objects).size), "configurations": int(y.size),
+            "cages": int(y.sum()), "resamples": result.a.n_resamples}
 
 
 def direction(row: str) -> bool:
@@ -83,8 +118,12 @@ def compare(task: str, candidate_dir: Path, dataset: str) -> dict[str, Any]:
     name = f"{task}.pt"
     rows, wins = compare_rows(score_rows(task, PRETRAINED_DIR / name, dataset),
                               score_rows(task, candidate_dir / name, dataset))
-    return {"task": task, "dataset": dataset, "candidate": str(candidate_dir), "rows": rows,
-            "candidate_wins": wins, "rows_compared": len(rows)}
+    result = {"task": task, "dataset": dataset, "candidate": str(candidate_dir), "rows": rows,
+              "candidate_wins": wins, "rows_compared": len(rows)}
+    if task == "mask":
+        result["natural_test_ap_bootstrap"] = natural_ap_bootstrap(
+            PRETRAINED_DIR / name, candidate_dir / name, dataset)
+    return result
 
 
 def to_markdown(result: dict[str, Any]) -> str:
@@ -95,6 +134,16 @@ def to_markdown(result: dict[str, Any]) -> str:
              "| row | shipped | candidate | better |", "|---|---|---|---|"]
     lines += [f"| {r['row']} | {r['shipped']:.4f} | {r['candidate']:.4f} | {r['better']} |"
               for r in result["rows"]]
+    boot = result.get("natural_test_ap_bootstrap")
+    if boot:
+        def text(d: dict[str, Any]) -> str:
+            return f"{d['value']:.4f} [{d['low']:.4f}, {d['high']:.4f}]"
+
+        lines += ["", f"Natural test AP, 95 % percentile bootstrap over the {boot['objects']} "
+                  f"test objects ({boot['resamples']} resamples; {boot['cages']} C_cage of "
+                  f"{boot['configurations']} configurations): shipped "
+                  f"{text(boot['shipped'])}, candidate {text(boot['candidate'])}, candidate − "
+                  f"shipped paired {text(boot['candidate_minus_shipped'])}."]
     return "\n".join(lines) + "\n"
 
 

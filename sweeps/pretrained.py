@@ -61,6 +61,20 @@ STEPS = {"mask": 48_000, "clearance": 24_000}
 both still gained more than their val noise from 6,000 to 12,000 steps, and the mask network
 on the paper-size PC-band from 24,000 to its early stop at 44,500 (val AUROC 0.9903 -> 0.9918)."""
 
+
+
+class Anneal(NamedTuple):
+    """A second training stage: warm-started (``init_from``) from the first stage's best
+    checkpoint, Adam from ``lr`` decaying per step along a half cosine to 0 over ``steps``."""
+
+    steps: int
+    lr: float
+
+
+ANNEAL = {"mask": Anneal(16_000, 5e-4)}
+"""The tasks whose shipped network is annealed after its constant-lr stage plateaus (the mask
+network's val AUROC gained < 0.002 over its last 20,000 constant-lr steps)."""
+
 VAE_EPOCHS = 40
 HALF_TOLERANCE = 1e-4
 
@@ -80,6 +94,17 @@ def train_overrides(task: str, dataset: str, run_dir: Path, steps: int) -> list[
             f"++trainer.max_steps={steps}", "++trainer.val_check_interval=500",
             "trainer.check_val_every_n_epoch=null", "trainer.limit_train_batches=null",
             "callbacks.early_stopping.patience=10", *common]
+
+
+def anneal_overrides(task: str, dataset: str, run_dir: Path, start: Path,
+                     anneal: Anneal) -> list[str]:
+    """The ``train.py`` overrides of the anneal stage (:class:`Anneal`) of ``task``, starting
+    from the network of the run directory ``start``; it runs all its steps (no early stopping:
+    the best val checkpoint is kept)."""
+    first = train_overrides(task, dataset, run_dir, anneal.steps)
+    return [*[o for o in first if not o.startswith("callbacks.early_stopping")],
+            "callbacks.early_stopping=null", f"init_from={start}", "model.lr_schedule=cosine",
+            f"model.lr={anneal.lr}"]
 
 
 def run_training(overrides: list[str], run_dir: Path, steps: int | None) -> float:
@@ -278,17 +303,24 @@ def write_card(task: str, entry: dict[str, Any], out_dir: Path) -> Path:
              "## Data", "",
              f"`{entry['dataset']['root']}`: {entry['dataset']['description']}.", "",
              "## Training", "",
-             f"- command: `{entry['command']}`",
-             f"- equivalent to: `python train.py {' '.join(entry['overrides'])}`",
-             f"- steps: {entry['global_step']}"
-             + (" (early stopping: no val gain in its patience)" if entry.get("early_stopped")
-                else "")
-             + f"; best {entry['monitor']} {entry['best_value']:.4f} (checkpoint "
-             f"`{Path(entry['best_checkpoint']).name}`)",
-             f"- wall time: {entry['wall_time_s'] / 60:.1f} min on {entry['machine']}", ""]
+             f"- command: `{entry['command']}`"]
+    stages = entry.get("stages") or [entry]
+    for number, stage in enumerate(stages, 1):
+        name = (("constant lr" if number == 1 else "cosine anneal from the stage before's "
+                 "best checkpoint") + ": " if len(stages) > 1 else "")
+        lines += [f"- {f'stage {number}, ' if len(stages) > 1 else ''}{name}equivalent to "
+                  f"`python train.py {' '.join(stage['overrides'])}`",
+                  f"  - steps: {stage['global_step']}"
+                  + (" (early stopping: no val gain in its patience)"
+                     if stage.get("early_stopped") else "")
+                  + f"; best {stage['monitor']} {stage['best_value']:.4f} (checkpoint "
+                  f"`{Path(stage['best_checkpoint']).name}`)"]
+    lines += [f"- wall time: {entry['wall_time_s'] / 60:.1f} min on {entry['machine']}", ""]
     if entry["val_at_doublings"]:
-        lines += ["Best val value at each doubling of the steps (training stops being worth "
-                  "it when a doubling gains less than the noise):", "",
+        lines += ["Best val value at each doubling of the steps"
+                  + (" of stage 1" if len(stages) > 1 else "")
+                  + " (training stops being worth it when a doubling gains less than the "
+                  "noise):", "",
                   "| step | " + entry["monitor"] + " |", "|---|---|"]
         lines += [f"| {s} | {v:.4f} |" for s, v in entry["val_at_doublings"]]
         lines.append("")
@@ -366,14 +398,37 @@ def describe(root: str) -> str:
             + f", objects sha256 {store.manifest.objects_sha256[:12]}")
 
 
+def stage_record(overrides: list[str], run_dir: Path, wall: float) -> dict[str, Any]:
+    """A finished training stage for the manifest: its overrides (less the run directory),
+    steps, early stop, best checkpoint and value, and wall time in seconds."""
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    monitor = metrics["monitor"]
+    return {"overrides": [o for o in overrides if not o.startswith("hydra.run.dir")],
+            "global_step": metrics["global_step"],
+            "early_stopped": bool(metrics.get("early_stopped")),
+            "best_checkpoint": Path(metrics["best_model_path"]).name,
+            "monitor": monitor, "best_value": metrics[f"best/{monitor}"], "wall_time_s": wall}
+
+
 def build(task: str, dataset: str, steps: int | None, runs: Path,
-          out_dir: Path = PRETRAINED_DIR) -> dict[str, Any]:
-    """Train (or reuse) in ``runs/<task>``, score, export and document the network of ``task``
-    in ``out_dir`` (default: the shipped weights' folder)."""
+          out_dir: Path = PRETRAINED_DIR, anneal_steps: int | None = None) -> dict[str, Any]:
+    """Train (or reuse) in ``runs/<task>`` (and, for a task of :data:`ANNEAL`, anneal in
+    ``runs/<task>_anneal``), score, export and document the network of ``task`` in ``out_dir``
+    (default: the shipped weights' folder). ``anneal_steps``: the anneal stage's steps (None:
+    :data:`ANNEAL`'s; 0: no anneal stage)."""
     run_dir = runs / task
     steps = None if task == "vae" else steps or STEPS[task]
     overrides = train_overrides(task, dataset, run_dir, steps or 0)
     wall = run_training(overrides, run_dir, steps)
+    stages = [stage_record(overrides, run_dir, wall)]
+    anneal = ANNEAL.get(task) if anneal_steps is None else (
+        Anneal(anneal_steps, ANNEAL[task].lr) if anneal_steps else None)
+    if anneal is not None:
+        start, run_dir = run_dir, runs / f"{task}_anneal"
+        overrides = anneal_overrides(task, dataset, run_dir, start, anneal)
+        stages.append(stage_record(overrides, run_dir,
+                                   run_training(overrides, run_dir, anneal.steps)))
+        wall += stages[-1]["wall_time_s"]
     metrics = json.loads((run_dir / "metrics.json").read_text())
     best = resolve_checkpoint(run_dir)
     model = load_model(best, task)
@@ -390,8 +445,12 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
         "card": f"{task}.md",
         "command": f"python -m sweeps.pretrained --task {task}"
                    + (f" --dataset {dataset}" if dataset != DATASETS[task] else "")
-                   + (f" --steps {steps}" if task != "vae" and steps != STEPS[task] else ""),
-        "overrides": [o for o in overrides if not o.startswith("hydra.run.dir")],
+                   + (f" --steps {steps}" if task != "vae" and steps != STEPS[task] else "")
+                   + (f" --anneal-steps {anneal_steps}" if anneal_steps is not None
+                      and anneal_steps != (ANNEAL[task].steps if task in ANNEAL else 0)
+                      else ""),
+        "overrides": stages[-1]["overrides"],
+        "stages": stages,
         "dataset": {"root": dataset, "description": describe(dataset)},
         "global_step": metrics["global_step"],
         "early_stopped": bool(metrics.get("early_stopped")),
@@ -401,7 +460,7 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
         "wall_time_s": wall,
         "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads, "
                    f"torch {torch.__version__}",
-        "val_at_doublings": at_doublings(val_curve(run_dir, monitor), better),
+        "val_at_doublings": at_doublings(val_curve(runs / task, monitor), better),
         "test": split_scores(task, model, dataset),
         "check": {"root": SHIPPED, "split": "test", "metric": KEY_METRIC[task],
                   "value": exported[KEY_METRIC[task]]},
@@ -437,14 +496,20 @@ def main() -> None:
                         help=f"the training dataset (default per task: {DATASETS})")
     parser.add_argument("--steps", type=int, default=None,
                         help=f"training steps (default {STEPS}; the VAE runs by epochs)")
+    parser.add_argument("--anneal-steps", type=int, default=None,
+                        help=f"steps of the cosine anneal stage after the first (default "
+                             f"{ {k: a.steps for k, a in ANNEAL.items()} }; 0: none)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/pretrained"),
                         help="where the training runs go (one folder per task)")
     parser.add_argument("--out", type=Path, default=PRETRAINED_DIR,
                         help="where the weights, card and manifest go (default: the shipped "
                              "weights' folder)")
     args = parser.parse_args()
+    if args.anneal_steps and args.task not in ANNEAL:
+        parser.error(f"--anneal-steps: task {args.task!r} has no anneal stage "
+                     f"(tasks with one: {sorted(ANNEAL)})")
     entry = build(args.task, args.dataset or DATASETS[args.task], args.steps, args.runs,
-                  args.out)
+                  args.out, args.anneal_steps)
     print(json.dumps({k: entry[k] for k in ("file", "sha256", "bytes", "dtype", "test")},
                      indent=1, default=_plain))
 

@@ -156,6 +156,25 @@ def test_the_candidate_comparison_knows_which_way_each_metric_is_better() -> Non
     assert "better on 2 of 4 rows" in table and "| test all auroc | 0.9800 | 0.9900 |" in table
 
 
+def test_the_natural_ap_bootstrap_of_a_network_against_itself_is_zero() -> None:
+    """Shipped against shipped on the shipped data's natural test split: the same AP and
+    interval for both, a paired difference of exactly 0, the same draws for both."""
+    from sweeps.compare_pretrained import natural_ap_bootstrap, to_markdown
+    from sweeps.pretrained import SHIPPED
+
+    weights = PRETRAINED_DIR / "mask.pt"
+    boot = natural_ap_bootstrap(weights, weights, str(ROOT / SHIPPED))
+    assert boot["shipped"] == boot["candidate"]
+    assert boot["candidate_minus_shipped"] == {"value": 0.0, "low": 0.0, "high": 0.0,
+                                               "undefined": 0}
+    assert boot["shipped"]["low"] < boot["shipped"]["value"] < boot["shipped"]["high"]
+    assert 0 < boot["cages"] < boot["configurations"] and boot["objects"] >= 2
+    table = to_markdown({"task": "mask", "candidate": "c", "dataset": "d", "rows": [],
+                         "candidate_wins": 0, "rows_compared": 0,
+                         "natural_test_ap_bootstrap": boot})
+    assert f"over the {boot['objects']} test objects" in table
+
+
 def test_the_near_boundary_set_straddles_c_cage_and_scores_both_networks() -> None:
     """The cards' near-boundary set on the shipped data: one-tool moves of the C_cage test
     configurations, labelled, land on both sides of C_cage; the same set is made again from
@@ -230,3 +249,22 @@ def test_finer_labels_reproduce_the_dataset_at_factor_one_and_only_add_cages(
     assert report["cages of depth <= 1.5"]["now escapes"] == 0
     assert report["escapes of depth > 0"]["n"] == int((~in_cage & (targets["depth"] > 0)).sum())
     assert 0 < report["pretrained"]["natural AP, finer labels"] <= 1
+
+
+def test_anneal_stage_composes_a_warm_started_cosine_run(tmp_path) -> None:
+    """The anneal stage's overrides compose with conf/train.yaml: a warm start from the first
+    stage's run directory, the cosine schedule at the anneal's lr, all its steps (no early
+    stopping), the first stage's data and seed."""
+    from hydra import compose, initialize_config_dir
+
+    from sweeps.pretrained import ANNEAL, anneal_overrides
+
+    anneal = ANNEAL["mask"]
+    overrides = anneal_overrides("mask", "data/pc_band", tmp_path / "mask_anneal",
+                                 Path("runs/mask"), anneal)
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("train", overrides=[o for o in overrides if not o.startswith("hydra.")])
+    assert cfg.init_from == "runs/mask" and cfg.model.lr_schedule == "cosine"
+    assert cfg.model.lr == anneal.lr and cfg.trainer.max_steps == anneal.steps
+    assert cfg.callbacks.early_stopping is None and cfg.seed == 0
+    assert cfg.data.root == "data/pc_band"

@@ -276,6 +276,58 @@ def test_resume_rejects_a_checkpoint_of_the_other_task(tmp_path):
         )
 
 
+def test_warm_start_takes_the_weights_and_anneals_from_step_0(tmp_path):
+    first = run_train(tmp_path / "first", "debug=limit", "model=singleres", *TINY)
+    best = first["best_model_path"]
+    # untrained, the warm-started model is the checkpoint it starts from: the same test numbers
+    untrained = run_train(tmp_path / "as_is", "debug=limit", "model=singleres", *TINY,
+                          f"init_from={best}",
+                          "train=false", "calibrate=false")
+    for key in MASK_TEST_KEYS:
+        assert untrained[key] == first[key], key
+    annealed = run_train(tmp_path / "annealed", "debug=limit", "model=singleres", *TINY,
+                         f"init_from={best}", "model.lr_schedule=cosine", "model.lr=5e-4",
+                         "trainer.max_epochs=-1", "++trainer.max_steps=4",
+                         "++trainer.val_check_interval=2", "++trainer.check_val_every_n_epoch=null",
+                         "calibrate=false")
+    assert annealed["global_step"] == 4  # a fresh loop, not the first run's step 3 onwards
+    last = torch.load(tmp_path / "annealed" / "checkpoints" / "last.ckpt", weights_only=True)
+    (scheduler,) = last["lr_schedulers"]
+    assert scheduler["_last_lr"] == [0.0]  # the half cosine ends at 0 on the last step
+    assert scalar_steps(tmp_path / "annealed", "train/loss_step") == [0, 1, 2, 3]
+
+
+def test_cosine_factor_closed_form():
+    from cagelearn.models.lit import cosine_factor
+
+    assert cosine_factor(0, 8) == 1.0
+    assert cosine_factor(4, 8) == pytest.approx(0.5)
+    assert cosine_factor(2, 8) == pytest.approx(0.5 + 0.5 * 2 ** -0.5)
+    assert cosine_factor(8, 8) == 0.0 and cosine_factor(20, 8) == 0.0
+
+
+def test_warm_start_refuses_another_network(tmp_path):
+    first = run_train(tmp_path / "first", "debug=limit", "model=singleres", *TINY)
+    with pytest.raises(ValueError, match="arch 'singleres' != 'multires'"):
+        train_module.train(compose_train(tmp_path / "multi", "model=multires", *TINY,
+                                         f"init_from={first['best_model_path']}"))
+
+
+def test_resume_accepts_a_run_recorded_before_keys_were_added(tmp_path):
+    """A run directory whose recorded config predates ``init_from`` / ``model.lr_schedule``
+    resumes when they are at their old values, and is refused naming the key otherwise."""
+    cfg = compose_train(tmp_path, "model=singleres", *TINY)
+    train_module.check_or_record_config(tmp_path, cfg)
+    recorded = OmegaConf.load(tmp_path / train_module.RUN_CONFIG_FILE)
+    del recorded["init_from"]
+    del recorded.model["lr_schedule"]
+    OmegaConf.save(recorded, tmp_path / train_module.RUN_CONFIG_FILE)
+    train_module.check_or_record_config(tmp_path, cfg)
+    other = compose_train(tmp_path, "model=singleres", *TINY, "model.lr_schedule=cosine")
+    with pytest.raises(train_module.ResumeConflict, match=r"differing: model\.lr_schedule"):
+        train_module.check_or_record_config(tmp_path, other)
+
+
 # --- the command line -----------------------------------------------------------------------
 
 

@@ -7,6 +7,7 @@ dropout: 0.0
 loss: mse                 # mask task: mse on the sigmoid output (the paper) | bce (with logits)
 lr: 1.0e-3                # Adam, as the paper
 weight_decay: 0.0
+lr_schedule: constant     # constant (the paper) | cosine: per-step half cosine to 0 at trainer.max_steps
 q_scale: 0.1              # clearance task: the network predicts q_cl * q_scale (the paper's scale)
 channels_last: true       # channels-last memory format (faster convolutions on CPU)
 compile: false

@@ -191,6 +191,31 @@ def load_model(
     return model.to(device).eval()
 
 
+WARM_START_KEYS = ("task", "arch", "width")
+"""The hyperparameters a warm start's checkpoint must share with the model it starts."""
+
+
+def warm_start(model: CageLitModule, ref: ModelRef) -> Path:
+    """Copy the network weights of the model reference ``ref`` (:func:`resolve_checkpoint`)
+    into ``model`` (training state, optimizer and calibration are not taken); return the file.
+    ``ValueError`` naming the hyperparameters of :data:`WARM_START_KEYS` that differ."""
+    if not isinstance(model, CageLitModule):
+        raise ValueError(f"warm starts are for CageMaskNN / CageClearanceNN; got a "
+                         f"{type(model).__name__}")
+    path = resolve_checkpoint(ref, model.hparams.task)
+    content = read_checkpoint(path, model.hparams.task)
+    found = content["hyper_parameters"]
+    differ = [f"{key} {found.get(key)!r} != {model.hparams[key]!r}" for key in WARM_START_KEYS
+              if found.get(key) != model.hparams[key]]
+    if differ:
+        raise ValueError(f"cannot warm-start from {str(path)!r}: its network differs "
+                         f"({'; '.join(differ)})")
+    net_state = {key.removeprefix("net."): value for key, value in content["state_dict"].items()
+                 if key.startswith("net.")}
+    model.net.load_state_dict(net_state)  # fp16 weights are widened on copy
+    return path
+
+
 def load_calibration(ref: ModelRef) -> Calibration | None:
     """The calibration stored with the CageMaskNN that ``ref`` names (None if it has none)."""
     content = read_checkpoint(resolve_checkpoint(ref, "mask"), "mask")

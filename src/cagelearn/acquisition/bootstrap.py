@@ -107,7 +107,10 @@ def _draws(numerator: ArrayLike, denominator: ArrayLike | None, indices: NDArray
     return out
 
 
-def _interval(value: float, draws: NDArray[np.float64], confidence: float) -> Interval:
+def percentile_interval(value: float, draws: NDArray[np.float64], confidence: float = CONFIDENCE
+                        ) -> Interval:
+    """``value`` and the percentile interval at ``confidence`` of its resampled ``draws``
+    ``(B,)`` (NaN draws are undefined resamples: left out and counted)."""
     if not 0 < confidence < 1:
         raise ValueError(f"confidence must be in (0, 1), got {confidence}")
     finite = draws[np.isfinite(draws)]
@@ -122,8 +125,8 @@ def bootstrap_ratio(numerator: ArrayLike, denominator: ArrayLike | None,
     """``Σ num / Σ den`` over the ``(n,)`` per-query arrays and its percentile interval over
     the resamples ``indices`` ``(B, n)`` (:func:`resample_indices`); ``denominator`` None: a
     plain mean over queries."""
-    return _interval(ratio(numerator, denominator), _draws(numerator, denominator, indices),
-                     confidence)
+    return percentile_interval(ratio(numerator, denominator),
+                               _draws(numerator, denominator, indices), confidence)
 
 
 def paired_difference(a: tuple[ArrayLike, ArrayLike | None], b: tuple[ArrayLike, ArrayLike | None],
@@ -132,7 +135,7 @@ def paired_difference(a: tuple[ArrayLike, ArrayLike | None], b: tuple[ArrayLike,
     ``(n,)`` per-query arrays over the same queries, with its paired percentile interval (both
     ratios on the same resampled queries; undefined where either is)."""
     value = ratio(*a) - ratio(*b)
-    return _interval(value, _draws(*a, indices) - _draws(*b, indices), confidence)
+    return percentile_interval(value, _draws(*a, indices) - _draws(*b, indices), confidence)
 
 
 PerQuery = dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]

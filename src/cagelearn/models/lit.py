@@ -14,6 +14,7 @@ All hyperparameters are plain ``str`` / ``int`` / ``float`` / ``bool``, so check
 
 from __future__ import annotations
 
+import functools
 import math
 
 import lightning as L
@@ -33,6 +34,7 @@ from cagelearn.plotting.training import (
 )
 
 TASKS = ("mask", "clearance")
+LR_SCHEDULES = ("constant", "cosine")
 LOSSES = {"mask": ("mse", "bce"), "clearance": ("mse",)}
 SAMPLE_GRID_SIZE = 16
 """Inputs of the first evaluation batch shown in the TensorBoard sample grid."""
@@ -46,6 +48,12 @@ def raw_outputs(net: nn.Module, images: torch.Tensor, channels_last: bool) -> to
     if channels_last:
         images = images.contiguous(memory_format=torch.channels_last)
     return net(images)
+
+
+def cosine_factor(step: int, total: int) -> float:
+    """The cosine schedule's factor of the learning rate after ``step`` of ``total`` steps:
+    1 at step 0, 0.5 halfway, 0 from ``total`` on."""
+    return 0.5 * (1.0 + math.cos(math.pi * min(step, total) / total))
 
 
 def outputs_from_raw(raw: torch.Tensor, task: str, q_scale: float) -> torch.Tensor:
@@ -76,6 +84,9 @@ class CageLitModule(L.LightningModule):
         dropout: dropout probability in the net's head.
         loss: ``"mse"`` or (mask only) ``"bce"``.
         lr, weight_decay: Adam's learning rate and L2 weight decay.
+        lr_schedule: ``"constant"`` (the paper) or ``"cosine"``: ``lr`` decays per step along a
+            half cosine to 0 at the trainer's last step (``max_steps``; annealing a plateaued
+            network, e.g. warm-started with ``train.py init_from=...``).
         q_scale: factor of the clearance labels (the paper's 0.1); > 0.
         channels_last: run the net in channels-last memory format (about 2x faster on CPU).
         compile: ``torch.compile`` the net (``nn.Module.compile``; parameter names unchanged).
@@ -90,6 +101,7 @@ class CageLitModule(L.LightningModule):
         loss: str = "mse",
         lr: float = 1e-3,
         weight_decay: float = 0.0,
+        lr_schedule: str = "constant",
         q_scale: float = 0.1,
         channels_last: bool = True,
         compile: bool = False,
@@ -99,6 +111,8 @@ class CageLitModule(L.LightningModule):
             raise ValueError(f"unknown task {task!r}; choose one of {TASKS}")
         if arch not in ARCHS:
             raise ValueError(f"unknown arch {arch!r}; choose one of {tuple(ARCHS)}")
+        if lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"unknown lr_schedule {lr_schedule!r}; choose one of {LR_SCHEDULES}")
         if loss not in LOSSES[task]:
             raise ValueError(f"loss {loss!r} is not available for task {task!r}: {LOSSES[task]}")
         for name, value in (("lr", lr), ("q_scale", q_scale)):
@@ -166,12 +180,23 @@ class CageLitModule(L.LightningModule):
 
     # ---- Lightning hooks -------------------------------------------------------------------
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        """Adam (the paper); the fused kernel on CPU and CUDA (~6 % faster steps on the CPU)."""
-        return torch.optim.Adam(
+    def configure_optimizers(self) -> torch.optim.Optimizer | dict[str, object]:
+        """Adam (the paper); the fused kernel on CPU and CUDA (~6 % faster steps on the CPU);
+        with ``lr_schedule="cosine"`` its per-step half-cosine decay to 0 at the last step."""
+        optimizer = torch.optim.Adam(
             self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay,
             fused=self.device.type in ("cpu", "cuda"),
         )
+        if self.hparams.lr_schedule == "constant":
+            return optimizer
+        total = self.trainer.estimated_stepping_batches
+        if not math.isfinite(total) or total < 1:
+            raise ValueError(f"lr_schedule 'cosine' needs a finite number of steps "
+                             f"(trainer.max_steps or max_epochs); got {total}")
+        scheduler = torch.optim.lr_scheduler.LambdaLR(
+            optimizer, functools.partial(cosine_factor, total=int(total)))
+        return {"optimizer": optimizer,
+                "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
 
     def on_train_start(self) -> None:
         self.log("model/params", float(count_parameters(self.net)))

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from cagelearn.config_keys import with_added_keys
 from cagelearn.report.runs import Run
 
 SEED_KEY = "seed"
@@ -43,8 +44,10 @@ def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 def run_settings(run: Run) -> dict[str, Any]:
     """The run's flattened config and its config-group choices (``choices.data`` ...): the
     written config keeps interpolations such as ``${hydra:runtime.choices.data}``, so runs of
-    other choices (PC-general, PC-band) can have the same config."""
-    return {**flatten(run.config), **{f"choices.{k}": v for k, v in run.choices.items()}}
+    other choices (PC-general, PC-band) can have the same config. Keys added to ``conf/`` after
+    a run was made count at the value that reproduces it (:mod:`cagelearn.config_keys`)."""
+    return {**with_added_keys(flatten(run.config)),
+            **{f"choices.{k}": v for k, v in run.choices.items()}}
 
 
 def config_key(run: Run) -> tuple[tuple[str, str], ...]:

@@ -65,15 +65,19 @@ on the paper-size PC-band from 24,000 to its early stop at 44,500 (val AUROC 0.9
 
 class Anneal(NamedTuple):
     """A second training stage: warm-started (``init_from``) from the first stage's best
-    checkpoint, Adam from ``lr`` decaying per step along a half cosine to 0 over ``steps``."""
+    checkpoint, Adam from ``lr`` decaying per step along a half cosine to 0 over ``steps``,
+    on the training ``loss`` (``model.loss``)."""
 
     steps: int
     lr: float
+    loss: str
 
 
-ANNEAL = {"mask": Anneal(16_000, 5e-4)}
+ANNEAL = {"mask": Anneal(16_000, 5e-4, "bce")}
 """The tasks whose shipped network is annealed after its constant-lr stage plateaus (the mask
-network's val AUROC gained < 0.002 over its last 20,000 constant-lr steps)."""
+network's val AUROC gained < 0.002 over its last 20,000 constant-lr steps). The mask anneal
+trains on BCE: chosen over the MSE of stage 1 by the natural val AP (0.6254 against 0.6203;
+the stage 1 network 0.5475; docs/pretrained.md)."""
 
 VAE_EPOCHS = 40
 HALF_TOLERANCE = 1e-4
@@ -104,7 +108,7 @@ def anneal_overrides(task: str, dataset: str, run_dir: Path, start: Path,
     first = train_overrides(task, dataset, run_dir, anneal.steps)
     return [*[o for o in first if not o.startswith("callbacks.early_stopping")],
             "callbacks.early_stopping=null", f"init_from={start}", "model.lr_schedule=cosine",
-            f"model.lr={anneal.lr}"]
+            f"model.lr={anneal.lr}", f"model.loss={anneal.loss}"]
 
 
 def run_training(overrides: list[str], run_dir: Path, steps: int | None) -> float:
@@ -422,7 +426,7 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
     wall = run_training(overrides, run_dir, steps)
     stages = [stage_record(overrides, run_dir, wall)]
     anneal = ANNEAL.get(task) if anneal_steps is None else (
-        Anneal(anneal_steps, ANNEAL[task].lr) if anneal_steps else None)
+        ANNEAL[task]._replace(steps=anneal_steps) if anneal_steps else None)
     if anneal is not None:
         start, run_dir = run_dir, runs / f"{task}_anneal"
         overrides = anneal_overrides(task, dataset, run_dir, start, anneal)

@@ -266,5 +266,6 @@ def test_anneal_stage_composes_a_warm_started_cosine_run(tmp_path) -> None:
         cfg = compose("train", overrides=[o for o in overrides if not o.startswith("hydra.")])
     assert cfg.init_from == "runs/mask" and cfg.model.lr_schedule == "cosine"
     assert cfg.model.lr == anneal.lr and cfg.trainer.max_steps == anneal.steps
-    assert cfg.callbacks.early_stopping is None and cfg.seed == 0
+    assert cfg.model.loss == anneal.loss and cfg.callbacks.early_stopping is None
+    assert cfg.seed == 0
     assert cfg.data.root == "data/pc_band"

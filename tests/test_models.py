@@ -182,12 +182,15 @@ def test_lit_module_arguments_are_checked():
         CageLitModule(q_scale=-1.0)
     with pytest.raises(ValueError, match="weight_decay"):
         CageLitModule(weight_decay=-1e-3)
+    with pytest.raises(ValueError, match="unknown lr_schedule 'linear'"):
+        CageLitModule(lr_schedule="linear")
 
 
 def test_hyperparameters_are_plain_types():
     module = CageLitModule(task="clearance", arch="singleres", width=4)
     assert set(module.hparams) == {"task", "arch", "width", "dropout", "loss", "lr",
-                                   "weight_decay", "q_scale", "channels_last", "compile"}
+                                   "weight_decay", "lr_schedule", "q_scale", "channels_last",
+                                   "compile"}
     assert all(type(v) in (str, int, float, bool) for v in module.hparams.values())
 
 

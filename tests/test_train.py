@@ -221,6 +221,9 @@ RESUME_CASES = {
     # interval, so that the last checkpoint, compared below, holds the weights of the last step
     # a later epoch, mid-pass, epochs cut by limit_train_batches: killed after step 6 of 12
     "mid_epoch": (["model=singleres", *TINY, "trainer.limit_train_batches=4"], 3, 6, 12),
+    # the same with the cosine lr schedule: the scheduler's step is in the checkpoint too
+    "mid_epoch_cosine": (["model=singleres", *TINY, "trainer.limit_train_batches=4",
+                          "model.lr_schedule=cosine"], 3, 6, 12),
     # killed at an epoch's end (val and checkpoint after step 8 = 2 epochs of 4 batches)
     "epoch_end": (["model=singleres", *TINY, "trainer.limit_train_batches=4"], 4, 8, 12),
     # whole epochs (nothing limits the passes: 9 batches, the last short); killed in the second
@@ -235,7 +238,7 @@ RESUME_CASES = {
 
 @pytest.mark.parametrize("case", [pytest.param(case, marks=pytest.mark.slow)
                                   if case in ("epoch_end", "whole_epochs") else case
-                                  for case in sorted(RESUME_CASES)])  # the default run: 2 of 4
+                                  for case in sorted(RESUME_CASES)])  # the default run: 3 of 5
 def test_a_killed_run_resumes_to_the_numbers_of_one_never_killed(tmp_path, monkeypatch, case):
     """Kill a run after a checkpoint, resume it (``resume=true``): its numbers are those of the
     same run never killed, bit for bit (the loader's order, the augmentation generator and

@@ -1,11 +1,12 @@
 """``python -m sweeps.pretrained --task mask|clearance|vae``: (re)train a shipped network and
 rewrite its weights, model card and manifest entry in ``src/cagelearn/pretrained/``.
 
-Trains with ``train.py`` into ``outputs/pretrained/<task>``: the clearance network on the
-paper-size PC-band dataset (``python -m data_gen dataset=pc_band preset=paper``: 772 objects,
-half of them mesh silhouettes), the mask network and the VAE on the cpu preset's 300
-(``preset=cpu``; :data:`DATASETS`). A
-rerun of a finished run skips training; an unfinished one resumes from its ``last.ckpt``. Then
+Trains with ``train.py`` into ``outputs/pretrained/<task>``: the mask and clearance networks on
+the paper-size PC-band dataset (``python -m data_gen dataset=pc_band preset=paper``: 772
+objects, half of them mesh silhouettes), the VAE on the cpu preset's 300 (``preset=cpu``;
+:data:`DATASETS`); the mask network then anneals in ``outputs/pretrained/mask_anneal``
+(:data:`ANNEAL`). A rerun of a finished run skips training; an unfinished one resumes from its
+``last.ckpt``. Then
 it scores the best checkpoint on the unseen test objects per shape source, exports it
 weights-only (float16 when that changes no reported metric by more than 1e-4) and writes the
 card (``<task>.md``) and the manifest entry (sha256, size, metrics, and the check the test

@@ -26,14 +26,14 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from cagelearn.checkpoints import PRETRAINED_DIR, load_model
 from cagelearn.data.datamodule import CageDataModule
-from cagelearn.models.calibrate import calibrate_mask, predict_probabilities
+from cagelearn.models.calibrate import calibrate_predictions, predict_probabilities
 from cagelearn.models.lit import CageLitModule
 from cagelearn.models.object_bootstrap import RankedLabels, compare_ap, weighted_average_precision
 from cagelearn.models.scores import predict, split_scores
@@ -50,8 +50,10 @@ MASK_CALIBRATION_ROWS = {
 }
 
 
-def score_rows(task: str, weights: Path, dataset: str) -> dict[str, float]:
-    """``{row name: value}`` of the network at ``weights`` (see the module docstring)."""
+def score_rows(task: str, weights: Path, dataset: str
+               ) -> tuple[dict[str, float], NaturalTest | None]:
+    """``{row name: value}`` of the network at ``weights`` (see the module docstring), and for
+    a mask network its natural test predictions (for :func:`natural_ap_bootstrap`)."""
     model = load_model(weights, task)
     rows: dict[str, float] = {}
     keys = ("auroc", "ap") if task == "mask" else ("mse", "mae")
@@ -61,33 +63,44 @@ def score_rows(task: str, weights: Path, dataset: str) -> dict[str, float]:
         rows.update({f"held-out meshes {group} {k}": values[k] for k in keys})
     for group, values in near_boundary_scores(task, model, dataset).items():
         rows.update({f"near-boundary test {group} {k}": values[k] for k in keys})
-    if task == "mask":
-        data = CageDataModule(root=dataset, task="mask", seed=0)
-        metrics = calibrate_mask(model, data).metrics
-        rows.update({name: metrics[key] for name, key in MASK_CALIBRATION_ROWS.items()})
-        p, y = predict_probabilities(model, data.natural_dataloader("val"))
-        rows["natural val AP"] = weighted_average_precision(
-            RankedLabels.of(p, y, np.zeros(y.size, np.int64)), np.ones(y.size))
-    return rows
+    if task != "mask":
+        return rows, None
+    data = CageDataModule(root=dataset, task="mask", seed=0)
+    val = predict_probabilities(model, data.natural_dataloader("val"))
+    natural = natural_test_predictions(model, data)
+    metrics = calibrate_predictions(val, (natural.p, natural.y),
+                                    predict_probabilities(model, data.test_dataloader()),
+                                    data.cage_ratio).metrics
+    rows.update({name: metrics[key] for name, key in MASK_CALIBRATION_ROWS.items()})
+    rows["natural val AP"] = weighted_average_precision(
+        RankedLabels.of(*val, np.zeros(val[1].size, np.int64)), np.ones(val[1].size))
+    return rows, natural
 
 
-def natural_test_predictions(model: CageLitModule, dataset: str
-                             ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
-    """Raw ``p_cage``, 0/1 labels and object indices ``(N,)`` of the natural test split."""
-    loader = CageDataModule(root=dataset, task="mask", seed=0).natural_dataloader("test")
-    p, targets = predict(model, loader)
-    return p, targets["in_cage"].round().astype(np.int64), targets["object_index"].astype(
-        np.int64)
+class NaturalTest(NamedTuple):
+    """A mask network's raw ``p_cage``, the 0/1 labels and the object indices ``(N,)`` of the
+    natural test split."""
+
+    p: NDArray[np.float64]
+    y: NDArray[np.int64]
+    objects: NDArray[np.int64]
 
 
-def natural_ap_bootstrap(shipped: Path, candidate: Path, dataset: str) -> dict[str, Any]:
+def natural_test_predictions(model: CageLitModule, data: CageDataModule) -> NaturalTest:
+    """:class:`NaturalTest` of ``model`` on ``data``'s natural test split."""
+    p, targets = predict(model, data.natural_dataloader("test"))
+    return NaturalTest(p, targets["in_cage"].round().astype(np.int64),
+                       targets["object_index"].astype(np.int64))
+
+
+def natural_ap_bootstrap(shipped: NaturalTest, candidate: NaturalTest) -> dict[str, Any]:
     """The natural test AP of both mask networks with percentile intervals over test objects,
     and ``candidate − shipped`` paired on the same resampled objects."""
-    p_a, y, objects = natural_test_predictions(load_model(shipped, "mask"), dataset)
-    p_b, y_b, _ = natural_test_predictions(load_model(candidate, "mask"), dataset)
-    if not np.array_equal(y, y_b):
+    if not (np.array_equal(shipped.y, candidate.y)
+            and np.array_equal(shipped.objects, candidate.objects)):
         raise RuntimeError("the natural test split was read differently for the two networks")
-    result = compare_ap(p_a, p_b, y, objects, seed=0)
+    y, objects = shipped.y, shipped.objects
+    result = compare_ap(shipped.p, candidate.p, y, objects, seed=0)
     return {"shipped": result.a.as_dict(), "candidate": result.b.as_dict(),
             "candidate_minus_shipped": result.difference.as_dict(),
             "objects": int(np.unique(objects).size), "configurations": int(y.size),
@@ -116,13 +129,14 @@ def compare_rows(shipped: dict[str, float], candidate: dict[str, float]
 def compare(task: str, candidate_dir: Path, dataset: str) -> dict[str, Any]:
     """Both networks' rows on ``dataset``, the better one per row and the candidate's wins."""
     name = f"{task}.pt"
-    rows, wins = compare_rows(score_rows(task, PRETRAINED_DIR / name, dataset),
-                              score_rows(task, candidate_dir / name, dataset))
+    shipped, shipped_natural = score_rows(task, PRETRAINED_DIR / name, dataset)
+    candidate, candidate_natural = score_rows(task, candidate_dir / name, dataset)
+    rows, wins = compare_rows(shipped, candidate)
     result = {"task": task, "dataset": dataset, "candidate": str(candidate_dir), "rows": rows,
               "candidate_wins": wins, "rows_compared": len(rows)}
-    if task == "mask":
-        result["natural_test_ap_bootstrap"] = natural_ap_bootstrap(
-            PRETRAINED_DIR / name, candidate_dir / name, dataset)
+    if shipped_natural is not None and candidate_natural is not None:
+        result["natural_test_ap_bootstrap"] = natural_ap_bootstrap(shipped_natural,
+                                                                   candidate_natural)
     return result
 
 

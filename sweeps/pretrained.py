@@ -63,7 +63,6 @@ both still gained more than their val noise from 6,000 to 12,000 steps, and the 
 on the paper-size PC-band from 24,000 to its early stop at 44,500 (val AUROC 0.9903 -> 0.9918)."""
 
 
-
 class Anneal(NamedTuple):
     """A second training stage: warm-started (``init_from``) from the first stage's best
     checkpoint, Adam from ``lr`` decaying per step along a half cosine to 0 over ``steps``,

@@ -159,11 +159,17 @@ def test_the_candidate_comparison_knows_which_way_each_metric_is_better() -> Non
 def test_the_natural_ap_bootstrap_of_a_network_against_itself_is_zero() -> None:
     """Shipped against shipped on the shipped data's natural test split: the same AP and
     interval for both, a paired difference of exactly 0, the same draws for both."""
-    from sweeps.compare_pretrained import natural_ap_bootstrap, to_markdown
+    from cagelearn.data.datamodule import CageDataModule
+    from sweeps.compare_pretrained import (
+        natural_ap_bootstrap,
+        natural_test_predictions,
+        to_markdown,
+    )
     from sweeps.pretrained import SHIPPED
 
-    weights = PRETRAINED_DIR / "mask.pt"
-    boot = natural_ap_bootstrap(weights, weights, str(ROOT / SHIPPED))
+    data = CageDataModule(root=str(ROOT / SHIPPED), task="mask", seed=0)
+    natural = natural_test_predictions(load_model("pretrained", "mask"), data)
+    boot = natural_ap_bootstrap(natural, natural)
     assert boot["shipped"] == boot["candidate"]
     assert boot["candidate_minus_shipped"] == {"value": 0.0, "low": 0.0, "high": 0.0,
                                                "undefined": 0}

@@ -77,3 +77,14 @@ def test_repeated_seeds_are_refused() -> None:
     with pytest.raises(ValueError, match=r"bad seed list \[0, 1, 1\]"):
         check_seed_list([0, 1, 1])
     assert check_seed_list([0, 1, 2]) == [0, 1, 2]
+
+
+def test_runs_recorded_before_keys_were_added_group_with_runs_at_their_old_values() -> None:
+    """An archived run's config lacks ``model.lr_schedule``; a new run at ``constant`` is the
+    same configuration, one at ``cosine`` is not."""
+    old = run(0, 1.0)
+    new = run(1, 2.0, model__lr_schedule="constant")
+    other = run(2, 3.0, model__lr_schedule="cosine")
+    assert [len(g) for g in group_by_config([old, new, other])] == [2, 1]
+    assert differing_keys([old, other]) == ["model.lr_schedule"]
+    assert summarize([old, new], "test/mse").n == 2

@@ -73,12 +73,24 @@ class CalibrationOutcome:
 def calibrate_mask(model: CageLitModule, datamodule: CageDataModule) -> CalibrationOutcome:
     """Fit ``model``'s calibration on the natural val split and score it on test (see the
     module docstring)."""
-    p_val, y_val = predict_probabilities(model, datamodule.natural_dataloader("val"))
-    p_test, y_test = predict_probabilities(model, datamodule.natural_dataloader("test"))
-    p_bal, y_bal = predict_probabilities(model, datamodule.test_dataloader())
+    return calibrate_predictions(
+        predict_probabilities(model, datamodule.natural_dataloader("val")),
+        predict_probabilities(model, datamodule.natural_dataloader("test")),
+        predict_probabilities(model, datamodule.test_dataloader()), datamodule.cage_ratio)
+
+
+Predictions = tuple[NDArray[np.float64], NDArray[np.int64]]
+"""Raw ``p_cage`` and 0/1 labels ``(N,)`` of one split (:func:`predict_probabilities`)."""
+
+
+def calibrate_predictions(val: Predictions, test: Predictions, balanced_test: Predictions,
+                          cage_ratio: float) -> CalibrationOutcome:
+    """:func:`calibrate_mask` from the predictions on the natural val and test splits and the
+    balanced test set, for a network trained at C_cage ratio ``cage_ratio``."""
+    (p_val, y_val), (p_test, y_test), (p_bal, y_bal) = val, test, balanced_test
     platt = fit_calibration(p_val, y_val)
     calibration = replace(platt, threshold=best_iou_threshold(platt(p_val), y_val))
-    prior = prior_correction(datamodule.cage_ratio, float(y_val.mean()))
+    prior = prior_correction(cage_ratio, float(y_val.mean()))
     metrics: dict[str, float] = {
         "test/natural_prevalence": float(y_test.mean()),
         "test/natural_ap": _score(binary_average_precision, p_test, y_test),

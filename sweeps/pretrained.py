@@ -40,11 +40,15 @@ from cagelearn.checkpoints import (
     load_model,
     resolve_checkpoint,
     sha256_of,
+    store_calibration,
 )
+from cagelearn.data.datamodule import CageDataModule
 from cagelearn.data.store import DatasetStore
 from cagelearn.disks import approximate_by_disks
 from cagelearn.geometry import Disks
+from cagelearn.models.calibrate import calibrate_mask
 from cagelearn.models.scores import scores_of, split_scores
+from cagelearn.models.symmetry import SYMMETRY_VIEWS as SYMMETRY_VIEWS_CHOICES
 
 CPU_BAND = "outputs/datasets/pc_band-cpu"
 PAPER_BAND = "outputs/datasets/pc_band-paper"
@@ -78,6 +82,13 @@ ANNEAL = {"mask": Anneal(16_000, 5e-4, "bce")}
 network's val AUROC gained < 0.002 over its last 20,000 constant-lr steps). The mask anneal
 trains on BCE: chosen over the MSE of stage 1 by the natural val AP (0.6254 against 0.6203;
 the stage 1 network 0.5475; docs/pretrained.md)."""
+
+SYMMETRY_VIEWS = {"mask": 8, "clearance": 8}
+"""The symmetric copies each shipped network averages its raw output over when it evaluates
+(``symmetry_views``, :mod:`cagelearn.models.symmetry`; set on the trained weights, the mask
+network then recalibrated). 8 (all turns and mirrors) was chosen over 1 / 2 / 4 on the paper
+PC-band's val split: natural AP 0.625 / 0.655 / 0.665 / 0.682 (mask), MSE 0.00191 / 0.00190 /
+0.00173 / 0.00149 (clearance; docs/pretrained.md)."""
 
 VAE_EPOCHS = 40
 HALF_TOLERANCE = 1e-4
@@ -283,6 +294,29 @@ def at_doublings(curve: list[tuple[int, float]], better: str) -> list[tuple[int,
         step = min(2 * step, last)
 
 
+def symmetrise(task: str, best: Path, views: int, dataset: str, out_dir: Path) -> Path:
+    """``out_dir/<task>.ckpt``: the weights of checkpoint ``best`` evaluating over ``views``
+    symmetric copies, and for the mask task ``out_dir/metrics.json`` and ``calibration.json``
+    of its calibration, refit on ``dataset``'s natural val split and stored in the file
+    (:func:`cagelearn.models.calibrate.calibrate_mask`). A finished folder is reused."""
+    target = out_dir / f"{task}.ckpt"
+    done = out_dir / "metrics.json"
+    if (target.is_file() and done.is_file()
+            and json.loads(done.read_text()).get("source") == str(best)):
+        return target
+    export_weights(best, target, hyperparameters={"symmetry_views": views})
+    metrics: dict[str, Any] = {"source": str(best), "symmetry_views": views}
+    if task == "mask":
+        outcome = calibrate_mask(load_model(target, task),
+                                 CageDataModule(root=dataset, task=task, seed=0))
+        store_calibration(target, outcome.calibration)
+        (out_dir / "calibration.json").write_text(json.dumps(outcome.calibration.to_dict(),
+                                                             indent=1) + "\n")
+        metrics.update(outcome.metrics)
+    done.write_text(json.dumps(metrics, indent=1) + "\n")
+    return target
+
+
 def export(task: str, best: Path, shipped_scores: dict[str, float], out_dir: Path
            ) -> tuple[Path, str, dict[str, float]]:
     """Write ``out_dir/<task>.pt`` (float16 if it changes the shipped-subset scores by <= 1e-4);
@@ -319,7 +353,14 @@ def write_card(task: str, entry: dict[str, Any], out_dir: Path) -> Path:
                      if stage.get("early_stopped") else "")
                   + f"; best {stage['monitor']} {stage['best_value']:.4f} (checkpoint "
                   f"`{Path(stage['best_checkpoint']).name}`)"]
-    lines += [f"- wall time: {entry['wall_time_s'] / 60:.1f} min on {entry['machine']}", ""]
+    lines += [f"- wall time: {entry['wall_time_s'] / 60:.1f} min on {entry['machine']}"]
+    if entry.get("symmetry_views", 1) > 1:
+        lines.append(f"- evaluation: the mean raw output over {entry['symmetry_views']} "
+                     "symmetric copies of each image (`symmetry_views`: the square's quarter "
+                     "turns" + (" and mirrors" if entry["symmetry_views"] == 8 else "")
+                     + "; `cagelearn.models.symmetry`), set on the trained weights"
+                     + (" and calibrated after" if task == "mask" else ""))
+    lines.append("")
     if entry["val_at_doublings"]:
         lines += ["Best val value at each doubling of the steps"
                   + (" of stage 1" if len(stages) > 1 else "")
@@ -415,11 +456,14 @@ def stage_record(overrides: list[str], run_dir: Path, wall: float) -> dict[str, 
 
 
 def build(task: str, dataset: str, steps: int | None, runs: Path,
-          out_dir: Path = PRETRAINED_DIR, anneal_steps: int | None = None) -> dict[str, Any]:
+          out_dir: Path = PRETRAINED_DIR, anneal_steps: int | None = None,
+          views: int | None = None) -> dict[str, Any]:
     """Train (or reuse) in ``runs/<task>`` (and, for a task of :data:`ANNEAL`, anneal in
-    ``runs/<task>_anneal``), score, export and document the network of ``task`` in ``out_dir``
-    (default: the shipped weights' folder). ``anneal_steps``: the anneal stage's steps (None:
-    :data:`ANNEAL`'s; 0: no anneal stage)."""
+    ``runs/<task>_anneal``), set the evaluation views (:func:`symmetrise`, into
+    ``runs/<task>_views<views>``), score, export and document the network of ``task`` in
+    ``out_dir`` (default: the shipped weights' folder). ``anneal_steps``: the anneal stage's
+    steps (None: :data:`ANNEAL`'s; 0: no anneal stage); ``views``: None:
+    :data:`SYMMETRY_VIEWS`' (1 for the VAE), 1: the trained weights as they are."""
     run_dir = runs / task
     steps = None if task == "vae" else steps or STEPS[task]
     overrides = train_overrides(task, dataset, run_dir, steps or 0)
@@ -435,6 +479,11 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
         wall += stages[-1]["wall_time_s"]
     metrics = json.loads((run_dir / "metrics.json").read_text())
     best = resolve_checkpoint(run_dir)
+    views = SYMMETRY_VIEWS.get(task, 1) if views is None else views
+    calibration_dir = run_dir
+    if views > 1:
+        calibration_dir = runs / f"{task}_views{views}"
+        best = symmetrise(task, best, views, dataset, calibration_dir)
     model = load_model(best, task)
     shipped = split_scores(task, model, SHIPPED)["all"]
     target, dtype, exported = export(task, best, shipped, out_dir)
@@ -452,9 +501,11 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
                    + (f" --steps {steps}" if task != "vae" and steps != STEPS[task] else "")
                    + (f" --anneal-steps {anneal_steps}" if anneal_steps is not None
                       and anneal_steps != (ANNEAL[task].steps if task in ANNEAL else 0)
-                      else ""),
+                      else "")
+                   + (f" --views {views}" if views != SYMMETRY_VIEWS.get(task, 1) else ""),
         "overrides": stages[-1]["overrides"],
         "stages": stages,
+        "symmetry_views": views,
         "dataset": {"root": dataset, "description": describe(dataset)},
         "global_step": metrics["global_step"],
         "early_stopped": bool(metrics.get("early_stopped")),
@@ -473,9 +524,9 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
         entry["held_out_meshes"] = held_out_scores(task, model, dataset)
         entry["near_boundary"] = near_boundary_scores(task, model, dataset)
     if task == "mask":
-        calibration = json.loads((run_dir / "calibration.json").read_text())
-        entry["calibration"] = calibration
-        entry["natural"] = {k: v for k, v in metrics.items()
+        entry["calibration"] = json.loads((calibration_dir / "calibration.json").read_text())
+        natural = json.loads((calibration_dir / "metrics.json").read_text())
+        entry["natural"] = {k: v for k, v in natural.items()
                             if k.startswith(("test/natural", "test/balanced"))}
     write_card(task, entry, out_dir)
     manifest_path = out_dir / "manifest.json"
@@ -503,6 +554,9 @@ def main() -> None:
     parser.add_argument("--anneal-steps", type=int, default=None,
                         help=f"steps of the cosine anneal stage after the first (default "
                              f"{ {k: a.steps for k, a in ANNEAL.items()} }; 0: none)")
+    parser.add_argument("--views", type=int, default=None, choices=SYMMETRY_VIEWS_CHOICES,
+                        help=f"symmetric copies the network evaluates over (default "
+                             f"{SYMMETRY_VIEWS}; 1: none)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/pretrained"),
                         help="where the training runs go (one folder per task)")
     parser.add_argument("--out", type=Path, default=PRETRAINED_DIR,
@@ -512,8 +566,10 @@ def main() -> None:
     if args.anneal_steps and args.task not in ANNEAL:
         parser.error(f"--anneal-steps: task {args.task!r} has no anneal stage "
                      f"(tasks with one: {sorted(ANNEAL)})")
+    if args.views not in (None, 1) and args.task == "vae":
+        parser.error("--views: the VAE has no symmetric evaluation")
     entry = build(args.task, args.dataset or DATASETS[args.task], args.steps, args.runs,
-                  args.out, args.anneal_steps)
+                  args.out, args.anneal_steps, args.views)
     print(json.dumps({k: entry[k] for k in ("file", "sha256", "bytes", "dtype", "test")},
                      indent=1, default=_plain))
 

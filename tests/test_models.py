@@ -184,13 +184,15 @@ def test_lit_module_arguments_are_checked():
         CageLitModule(weight_decay=-1e-3)
     with pytest.raises(ValueError, match="unknown lr_schedule 'linear'"):
         CageLitModule(lr_schedule="linear")
+    with pytest.raises(ValueError, match=r"symmetry_views must be one of \(1, 2, 4, 8\), got 3"):
+        CageLitModule(symmetry_views=3)
 
 
 def test_hyperparameters_are_plain_types():
     module = CageLitModule(task="clearance", arch="singleres", width=4)
     assert set(module.hparams) == {"task", "arch", "width", "dropout", "loss", "lr",
                                    "weight_decay", "lr_schedule", "q_scale", "channels_last",
-                                   "compile"}
+                                   "compile", "symmetry_views"}
     assert all(type(v) in (str, int, float, bool) for v in module.hparams.values())
 
 

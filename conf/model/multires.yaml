@@ -11,3 +11,4 @@ lr_schedule: constant     # constant (the paper) | cosine: per-step half cosine 
 q_scale: 0.1              # clearance task: the network predicts q_cl * q_scale (the paper's scale)
 channels_last: true       # channels-last memory format (faster convolutions on CPU)
 compile: false
+symmetry_views: 1         # evaluate as the mean over 1 | 2 | 4 | 8 symmetric copies of each image (the square's turns and mirrors)

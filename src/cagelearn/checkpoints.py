@@ -17,7 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import pickle
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -233,17 +233,20 @@ def store_calibration(path: str | PathLike[str], calibration: Calibration) -> No
 
 
 def export_weights(
-    source: str | PathLike[str], target: str | PathLike[str], half: bool = False
+    source: str | PathLike[str], target: str | PathLike[str], half: bool = False,
+    hyperparameters: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write the checkpoint ``source`` as a weights-only file at ``target``: its
-    ``state_dict`` (floating tensors in float16 if ``half``), ``hyper_parameters`` and its
-    ``calibration`` if any; no optimizer or trainer state."""
+    ``state_dict`` (floating tensors in float16 if ``half``), ``hyper_parameters`` (updated
+    by ``hyperparameters``, e.g. ``{"symmetry_views": 8}``) and its ``calibration`` if any; no
+    optimizer or trainer state."""
     content = read_checkpoint(source)
     state = {
         k: (v.half() if half and v.is_floating_point() else v).contiguous()
         for k, v in content["state_dict"].items()
     }
-    out: dict[str, Any] = {"state_dict": state, "hyper_parameters": content["hyper_parameters"]}
+    out: dict[str, Any] = {"state_dict": state, "hyper_parameters": {
+        **content["hyper_parameters"], **(hyperparameters or {})}}
     if "calibration" in content:
         out["calibration"] = content["calibration"]
     file = Path(target)

@@ -9,6 +9,7 @@ from typing import Any
 ADDED_KEYS: dict[str, Any] = {
     "init_from": None,
     "model.lr_schedule": "constant",
+    "model.symmetry_views": 1,
 }
 """Flattened key (``a.b``) -> the value every run recorded before the key existed had."""
 

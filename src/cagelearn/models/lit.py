@@ -8,6 +8,10 @@ Batches are ``(images (B, 2, 64, 64) float32, targets)`` with ``targets`` a dict
 * task ``"clearance"``: the net regresses ``q_scale * Q_cl`` (the paper's 0.1) with MSE;
   ``forward`` gives Q_cl in workspace units (the scale undone).
 
+Training steps see one view of each image. Evaluation (``forward``, the predictor, val / test
+steps) averages the raw outputs over ``symmetry_views`` symmetric copies of each image
+(:mod:`cagelearn.models.symmetry`; 1: the image alone).
+
 All hyperparameters are plain ``str`` / ``int`` / ``float`` / ``bool``, so checkpoints load with
 ``CageLitModule.load_from_checkpoint(path, weights_only=True)``.
 """
@@ -26,6 +30,7 @@ from torch import nn
 
 from cagelearn.metrics import ClearanceMetrics, MaskMetrics, ThresholdCurve
 from cagelearn.models.nets import ARCHS, DEFAULT_WIDTH, build_net, count_parameters
+from cagelearn.models.symmetry import check_views, symmetric_raw
 from cagelearn.plotting.training import (
     clearance_scatter_figure,
     interval_mse_figure,
@@ -63,15 +68,20 @@ def outputs_from_raw(raw: torch.Tensor, task: str, q_scale: float) -> torch.Tens
 
 class CagePredictor(nn.Module):
     """A trained net and its output transform: images ``(B, 2, 64, 64)`` -> ``(B,)`` P(in
-    C_cage) or Q_cl, as :meth:`CageLitModule.forward` (see :meth:`CageLitModule.predictor`)."""
+    C_cage) or Q_cl, averaged over ``views`` symmetric copies, as
+    :meth:`CageLitModule.forward` (see :meth:`CageLitModule.predictor`)."""
 
-    def __init__(self, net: nn.Module, task: str, q_scale: float, channels_last: bool):
+    def __init__(self, net: nn.Module, task: str, q_scale: float, channels_last: bool,
+                 views: int = 1):
         super().__init__()
         self.net, self.task, self.q_scale, self.channels_last = net, task, q_scale, channels_last
+        self.views = check_views(views)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
-        return outputs_from_raw(raw_outputs(self.net, images, self.channels_last), self.task,
-                                self.q_scale)
+        raw = symmetric_raw(functools.partial(raw_outputs, self.net,
+                                              channels_last=self.channels_last),
+                            images, self.views)
+        return outputs_from_raw(raw, self.task, self.q_scale)
 
 
 class CageLitModule(L.LightningModule):
@@ -90,6 +100,8 @@ class CageLitModule(L.LightningModule):
         q_scale: factor of the clearance labels (the paper's 0.1); > 0.
         channels_last: run the net in channels-last memory format (about 2x faster on CPU).
         compile: ``torch.compile`` the net (``nn.Module.compile``; parameter names unchanged).
+        symmetry_views: evaluate as the mean raw output over this many symmetric copies of
+            each image (1, 2, 4 or 8; :mod:`cagelearn.models.symmetry`); training is unchanged.
     """
 
     def __init__(
@@ -105,6 +117,7 @@ class CageLitModule(L.LightningModule):
         q_scale: float = 0.1,
         channels_last: bool = True,
         compile: bool = False,
+        symmetry_views: int = 1,
     ):
         super().__init__()
         if task not in TASKS:
@@ -120,6 +133,7 @@ class CageLitModule(L.LightningModule):
                 raise ValueError(f"{name} must be > 0; got {value}")
         if not weight_decay >= 0:
             raise ValueError(f"weight_decay must be >= 0; got {weight_decay}")
+        check_views(symmetry_views)
         self.save_hyperparameters()
         self.net = build_net(arch, width=width, dropout=dropout)
         if channels_last:
@@ -143,19 +157,23 @@ class CageLitModule(L.LightningModule):
         """The net's raw outputs ``(B,)``: logits (mask) or ``q_scale * Q_cl`` (clearance)."""
         return raw_outputs(self.net, images, self.hparams.channels_last)
 
+    def evaluation_raw(self, images: torch.Tensor) -> torch.Tensor:
+        """:meth:`raw` averaged over ``symmetry_views`` symmetric copies of the images."""
+        return symmetric_raw(self.raw, images, self.hparams.symmetry_views)
+
     def output_from_raw(self, raw: torch.Tensor) -> torch.Tensor:
         """P(in C_cage) (mask) or Q_cl in workspace units (clearance), ``(B,)``."""
         return outputs_from_raw(raw, self.hparams.task, self.hparams.q_scale)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         """P(in C_cage) (mask) or Q_cl in workspace units (clearance) of ``(B, 2, 64, 64)``."""
-        return self.output_from_raw(self.raw(images))
+        return self.output_from_raw(self.evaluation_raw(images))
 
     def predictor(self) -> CagePredictor:
         """``forward`` as a plain module sharing this module's net, without Lightning's state
         (so ``torch.jit.trace`` can take it)."""
         return CagePredictor(self.net, self.hparams.task, self.hparams.q_scale,
-                             self.hparams.channels_last)
+                             self.hparams.channels_last, self.hparams.symmetry_views)
 
     def label(self, targets: dict[str, torch.Tensor]) -> torch.Tensor:
         """The label ``(B,)`` in output units: ``in_cage`` (mask) or ``q_cl`` (clearance)."""
@@ -230,7 +248,8 @@ class CageLitModule(L.LightningModule):
 
     def _evaluation_step(self, batch: Batch, batch_idx: int, stage: str) -> None:
         images, targets = batch
-        loss, raw = self.compute_loss(batch)
+        raw = self.evaluation_raw(images)
+        loss = self.loss_from_raw(raw, targets)
         self.log(f"{stage}/loss", loss, on_epoch=True, prog_bar=stage == "val",
                  batch_size=images.shape[0])
         output, label = self.output_from_raw(raw), self.label(targets)

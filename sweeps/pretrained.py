@@ -310,10 +310,10 @@ def symmetrise(task: str, best: Path, views: int, dataset: str, out_dir: Path) -
         outcome = calibrate_mask(load_model(target, task),
                                  CageDataModule(root=dataset, task=task, seed=0))
         store_calibration(target, outcome.calibration)
-        (out_dir / "calibration.json").write_text(json.dumps(outcome.calibration.to_dict(),
-                                                             indent=1) + "\n")
+        (out_dir / "calibration.json").write_text(json.dumps(
+            outcome.calibration.to_dict(), indent=2, sort_keys=True) + "\n")
         metrics.update(outcome.metrics)
-    done.write_text(json.dumps(metrics, indent=1) + "\n")
+    done.write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     return target
 
 

@@ -116,3 +116,19 @@ def test_placement_heatmaps_with_the_fitted_rule(tmp_path, tiny_checkpoints):
 def test_the_fitted_rule_refuses_a_given_threshold():
     with pytest.raises(ValueError, match=r"'fitted' fits its rule.*threshold=0\.3"):
         PlacementTask(threshold_mode="fitted", threshold=0.3)
+
+
+def test_skipped_objects_continue_the_ranking_and_too_many_are_refused(tmp_path):
+    """``skip_objects=k`` gives the objects ranked after the first ``k`` (a fresh set), and a
+    skip past every ranked object or of a bad value is refused, naming it."""
+    context = EvalContext(out_dir=tmp_path, seed=0, data_root=SHIPPED_DATASETS["pc_band"],
+                          mask_model="pretrained", clearance_model="pretrained", device="cpu")
+    task = PlacementTask()
+    ranked = [s.record.id for s in task._scenes(context, "test", 100)]
+    assert len(ranked) >= 3
+    assert [s.record.id for s in task._scenes(context, "test", 2, skip=1)] == ranked[1:3]
+    with pytest.raises(ValueError, match=rf"skip_objects={len(ranked)} passes over all "
+                                         rf"{len(ranked)} 'test' objects"):
+        task._scenes(context, "test", 1, skip=len(ranked))
+    with pytest.raises(ValueError, match="skip_objects must be an int >= 0, got -1"):
+        PlacementTask(skip_objects=-1)

@@ -275,3 +275,24 @@ def test_anneal_stage_composes_a_warm_started_cosine_run(tmp_path) -> None:
     assert cfg.model.loss == anneal.loss and cfg.callbacks.early_stopping is None
     assert cfg.seed == 0
     assert cfg.data.root == "data/pc_band"
+
+
+def test_symmetrise_sets_the_views_refits_the_calibration_and_is_reused(tmp_path) -> None:
+    """``sweeps.pretrained.symmetrise`` writes the weights with their evaluation views, the
+    mask network's calibration refit for them (in the file and in ``calibration.json``) and
+    its natural test metrics; a rerun on the same source reuses the folder."""
+    from sweeps.pretrained import symmetrise
+
+    source = PRETRAINED_DIR / "mask.pt"
+    target = symmetrise("mask", source, 2, "data/pc_band", tmp_path / "mask_views2")
+    assert load_model(target, "mask").hparams.symmetry_views == 2
+    calibration = load_calibration(target)
+    assert calibration.to_dict() == json.loads((tmp_path / "mask_views2" /
+                                                "calibration.json").read_text())
+    assert calibration != load_calibration(source)
+    metrics = json.loads((tmp_path / "mask_views2" / "metrics.json").read_text())
+    assert metrics["source"] == str(source) and metrics["symmetry_views"] == 2
+    assert 0 < metrics["test/natural_ap"] <= 1
+    written = target.stat().st_mtime_ns
+    assert symmetrise("mask", source, 2, "data/pc_band", tmp_path / "mask_views2") == target
+    assert target.stat().st_mtime_ns == written

@@ -2,6 +2,7 @@
 # placements beside n-1 fixed tools; predicted vs grid-labeller C_cage region and Q_cl.
 _target_: cagelearn.evaluation.placement.PlacementTask
 n_objects: 3      # novel (split) objects with a C_cage configuration of n_tools tools
+skip_objects: 0   # of those (ranked by partial cages), pass over the first skip_objects
 n_tools: 4        # tools of the base configuration; n_tools - 1 stay fixed
 grid: 64          # placements per side (grid x grid per heatmap, over the whole workspace)
 threshold: null     # p_cage threshold (absolute / relative); null: the best mean IoU on the tune_split heatmaps

@@ -294,6 +294,8 @@ class PlacementTask:
     Args:
         n_objects: objects evaluated: those with the most partial cages (C_cage, Q_cl > 0) of
             ``n_tools`` tools (where there is a region to find).
+        skip_objects: test objects of that ranking passed over first (e.g. 20: objects 21 to
+            20 + ``n_objects``, fresh ones after a rule was designed on the first 20).
         n_tools: tools of the base configuration (``n - 1`` stay fixed).
         grid: placements per side (``grid^2`` per heatmap).
         threshold: ``p_cage`` at or above which a placement counts as caged (None: chosen on
@@ -317,10 +319,13 @@ class PlacementTask:
     def __init__(
         self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float | None = None,
         repeats: int = 3, split: str = "test", tune_split: str | None = "val",
-        tune_objects: int = 6, threshold_mode: str = "fitted",
+        tune_objects: int = 6, threshold_mode: str = "fitted", skip_objects: int = 0,
     ) -> None:
         if not isinstance(n_objects, int) or n_objects < 1:
             raise ValueError(f"n_objects must be a positive int, got {n_objects!r}")
+        if isinstance(skip_objects, bool) or not isinstance(skip_objects, int) or skip_objects < 0:
+            raise ValueError(f"skip_objects must be an int >= 0, got {skip_objects!r}")
+        self.skip_objects = skip_objects
         if n_tools not in (2, 3, 4):
             raise ValueError(f"n_tools must be 2, 3 or 4, got {n_tools!r}")
         if not isinstance(repeats, int) or repeats < 1:
@@ -348,15 +353,21 @@ class PlacementTask:
         labels = scene.labels
         return labels.in_cage & (labels.q_cl > 0) & (scene.configs.n_tools == self.n_tools)
 
-    def _scenes(self, context: EvalContext, split: str, n: int) -> list[ObjectScenes]:
-        """The ``n`` objects of ``split`` with the most partial cages of ``n_tools`` tools."""
+    def _scenes(self, context: EvalContext, split: str, n: int, skip: int = 0
+                ) -> list[ObjectScenes]:
+        """The ``n`` objects of ``split`` with the most partial cages of ``n_tools`` tools,
+        after the ``skip`` with the most."""
         counts = {s: int(np.sum(self._partial(s))) for s in split_objects(context.data_root,
                                                                            split)}
         scenes = sorted((s for s in counts if counts[s]), key=lambda s: -counts[s])
         if not scenes:
             raise ValueError(f"no {split!r} object of {context.data_root} has a partial cage "
                              f"configuration of {self.n_tools} tools")
-        return scenes[:n]
+        if skip >= len(scenes):
+            raise ValueError(f"skip_objects={skip} passes over all {len(scenes)} {split!r} "
+                             f"objects of {context.data_root} with a partial cage of "
+                             f"{self.n_tools} tools")
+        return scenes[skip : skip + n]
 
     def _heatmaps(self, pipe: CagePipeline, scenes: list[ObjectScenes],
                   rng: np.random.Generator, split: str) -> list[HeatmapScene]:
@@ -379,7 +390,7 @@ class PlacementTask:
             pipe = pipe.with_threshold(rule.threshold)
         elif mode == "fitted":  # its features need the clearance network on every placement
             pipe = pipe.with_threshold(WORST_CASE_THRESHOLD)
-        test_scenes = self._scenes(context, self.split, self.n_objects)
+        test_scenes = self._scenes(context, self.split, self.n_objects, self.skip_objects)
         test = self._heatmaps(pipe, test_scenes, np.random.default_rng(context.seed), self.split)
         save_heatmaps(context.out_dir / HEATMAPS_FILE,
                       {self.tune_split: tuning, self.split: test} if tuning else {self.split: test})

@@ -77,6 +77,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         mask_model=str(cfg.models.mask),
         clearance_model=str(cfg.models.clearance),
         device=str(cfg.device),
+        symmetry_views=cfg.models.get("symmetry_views"),
     )
     context.out_dir.mkdir(parents=True, exist_ok=True)
     results = task.run(context)

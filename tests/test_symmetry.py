@@ -88,3 +88,28 @@ def test_an_export_with_views_carries_them_and_training_stays_single_view(tmp_pa
         _, raw = loaded.compute_loss((x, targets))
         torch.testing.assert_close(raw, module.raw(x))
         torch.testing.assert_close(loaded(x), _module("mask", 8)(x))
+
+
+def test_the_views_can_be_overridden_at_load_time_but_not_for_a_vae(tmp_path) -> None:
+    """``load_model`` / ``CagePipeline.from_checkpoints(symmetry_views=1)`` run an 8-copy
+    network on one copy (the fast path), and a VAE is refused by name."""
+    from cagelearn.pipeline import CagePipeline
+
+    module = _module("mask", 8)
+    path = tmp_path / "eight.ckpt"
+    torch.save({"state_dict": module.state_dict(), "hyper_parameters": dict(module.hparams)},
+               path)
+    fast = load_model(path, "mask", symmetry_views=1)
+    assert fast.hparams.symmetry_views == 1 and load_model(path, "mask").hparams.symmetry_views == 8
+    x = _images()
+    with torch.inference_mode():
+        torch.testing.assert_close(fast(x), _module("mask", 1)(x))
+    clearance = _module("clearance", 8)
+    other = tmp_path / "clearance.ckpt"
+    torch.save({"state_dict": clearance.state_dict(),
+                "hyper_parameters": dict(clearance.hparams)}, other)
+    pipe = CagePipeline.from_checkpoints(path, other, symmetry_views=2, calibrated=False)
+    assert pipe.mask_model.hparams.symmetry_views == 2
+    assert pipe.clearance_model.hparams.symmetry_views == 2
+    with pytest.raises(ValueError, match=r"symmetry_views is for CageMaskNN.*holds a VAE"):
+        load_model("pretrained", "vae", symmetry_views=1)

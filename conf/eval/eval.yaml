@@ -12,6 +12,7 @@ data_root: ${paths.data_dir}/pc_band   # the dataset the task draws objects and 
 models:                   # pretrained (the shipped networks), checkpoint files or train.py run dirs
   mask: pretrained
   clearance: pretrained
+  symmetry_views: null    # copies of each input both networks average over: null = their own (8 for the shipped); 1 = 8x faster, less accurate
 query: null               # task=acquisition: a photo/mask, mesh, polygon or disks file to propose cages for
 
 paths:

@@ -172,15 +172,23 @@ def read_checkpoint(
 
 
 def load_model(
-    ref: ModelRef, task: str | None = None, device: str | torch.device = "cpu"
+    ref: ModelRef, task: str | None = None, device: str | torch.device = "cpu",
+    symmetry_views: int | None = None,
 ) -> CageLitModule | VAELitModule:
     """The CageLitModule (task mask / clearance) or VAELitModule (task vae) that the model
     reference ``ref`` names (see :func:`resolve_checkpoint` and :func:`read_checkpoint`), in
-    float32 on ``device``, in eval mode."""
+    float32 on ``device``, in eval mode. ``symmetry_views``: the symmetric copies a
+    CageLitModule evaluates over (None: the checkpoint's own; a mask network's calibration
+    stays the one fitted for those)."""
     path = resolve_checkpoint(ref, task)
     content = read_checkpoint(path, task, map_location=device)
     hparams = content["hyper_parameters"]
     module = VAELitModule if hparams["task"] == "vae" else CageLitModule
+    if symmetry_views is not None:
+        if module is VAELitModule:
+            raise ValueError(f"symmetry_views is for CageMaskNN / CageClearanceNN; "
+                             f"{str(path)!r} holds a VAE")
+        hparams = {**hparams, "symmetry_views": symmetry_views}
     try:
         model = module(**hparams)
         model.load_state_dict(content["state_dict"])  # fp16 weights are widened on copy

@@ -113,14 +113,18 @@ class CagePipeline:
         threshold: float | None = None,
         chunk_size: int = DEFAULT_CHUNK_SIZE,
         calibrated: bool = True,
+        symmetry_views: int | None = None,
     ) -> CagePipeline:
         """The pipeline of a mask-task and a clearance-task CageLitModule, each named by a model
         reference (``"pretrained"``, a checkpoint file or a ``train.py`` run directory; loaded
         with ``weights_only=True``; a file of the wrong kind raises ``ValueError`` naming it).
-        ``calibrated``: use the mask network's calibration if it carries one."""
+        ``calibrated``: use the mask network's calibration if it carries one.
+        ``symmetry_views``: the symmetric copies both networks average over (None: each
+        network's own, 8 for the shipped ones; 1 runs them 8x faster, less accurately)."""
         return cls(
-            load_model(mask, task="mask", device=device),
-            load_model(clearance, task="clearance", device=device),
+            load_model(mask, task="mask", device=device, symmetry_views=symmetry_views),
+            load_model(clearance, task="clearance", device=device,
+                       symmetry_views=symmetry_views),
             threshold=threshold,
             device=device,
             chunk_size=chunk_size,
@@ -133,10 +137,13 @@ class CagePipeline:
         device: str | torch.device = "cpu",
         threshold: float | None = None,
         chunk_size: int = DEFAULT_CHUNK_SIZE,
+        symmetry_views: int | None = None,
     ) -> CagePipeline:
         """The shipped CageMaskNN (calibrated) and CageClearanceNN, checksum-verified (see
-        docs/pretrained.md for their data, training and test metrics)."""
-        return cls.from_checkpoints(PRETRAINED, PRETRAINED, device, threshold, chunk_size)
+        docs/pretrained.md for their data, training and test metrics); ``symmetry_views`` as
+        in :meth:`from_checkpoints`."""
+        return cls.from_checkpoints(PRETRAINED, PRETRAINED, device, threshold, chunk_size,
+                                    symmetry_views=symmetry_views)
 
     def with_threshold(self, threshold: float) -> CagePipeline:
         """A pipeline of the same networks and calibration at another ``threshold``."""

@@ -23,6 +23,8 @@ class EvalContext:
             ``"pretrained"`` (the shipped networks), checkpoint files or ``train.py`` run
             directories (see :func:`cagelearn.checkpoints.resolve_checkpoint`).
         device: where the networks run (``"cpu"``, ``"cuda"``).
+        symmetry_views: the symmetric copies both networks average over (None: their own; see
+            :meth:`cagelearn.pipeline.CagePipeline.from_checkpoints`).
     """
 
     out_dir: Path
@@ -31,6 +33,7 @@ class EvalContext:
     mask_model: ModelRef = "pretrained"
     clearance_model: ModelRef = "pretrained"
     device: str = "cpu"
+    symmetry_views: int | None = None
 
     def pipeline(self, threshold: float | None = None) -> CagePipeline:
         """The CagePipeline of the two networks, its p_cage calibrated when the mask network
@@ -38,7 +41,8 @@ class EvalContext:
         from cagelearn.pipeline import CagePipeline
 
         return CagePipeline.from_checkpoints(
-            self.mask_model, self.clearance_model, device=self.device, threshold=threshold
+            self.mask_model, self.clearance_model, device=self.device, threshold=threshold,
+            symmetry_views=self.symmetry_views,
         )
 
 

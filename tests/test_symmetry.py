@@ -4,6 +4,7 @@ carries through the predictor, its frozen trace and a weights-only export."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -113,3 +114,16 @@ def test_the_views_can_be_overridden_at_load_time_but_not_for_a_vae(tmp_path) ->
     assert pipe.clearance_model.hparams.symmetry_views == 2
     with pytest.raises(ValueError, match=r"symmetry_views is for CageMaskNN.*holds a VAE"):
         load_model("pretrained", "vae", symmetry_views=1)
+
+
+def test_a_symmetric_pipeline_gives_the_same_outputs_whatever_its_chunk_size(tmp_path) -> None:
+    """The pipeline runs ``chunk_size // views`` configurations per call of an 8-copy network;
+    the outputs do not depend on the chunking."""
+    from cagelearn.pipeline import CagePipeline
+
+    mask, clearance = _module("mask", 8), _module("clearance", 8)
+    x = _images(20).numpy()
+    small = CagePipeline(mask, clearance, threshold=0.5, chunk_size=8).predict(x)
+    large = CagePipeline(mask, clearance, threshold=0.5, chunk_size=256).predict(x)
+    for a, b in zip(small, large, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)

@@ -71,7 +71,9 @@ class CagePipeline:
         device: where the models run.
         chunk_size: configurations rendered and run through the networks at a time. On a CPU,
             chunks of a few hundred stay in cache and run ~1.5x faster than one batch of
-            thousands (docs/training.md).
+            thousands (docs/training.md). A network averaging over ``symmetry_views`` copies
+            is run on ``chunk_size // views`` configurations at a time, so each call still
+            sees about ``chunk_size`` images.
         calibration: maps the mask network's raw probability to ``p_cage`` (None: as it is).
 
     Chunks of at most :data:`SMALL_BATCH` configurations go through frozen TorchScript copies
@@ -189,8 +191,9 @@ class CagePipeline:
         p_cage = torch.empty(x.shape[0], dtype=torch.float64)
         q_cl = torch.full_like(p_cage, NOT_CAGED)
         with torch.inference_mode():
-            for start in range(0, x.shape[0], self.chunk_size):
-                chunk = x[start : start + self.chunk_size]
+            step = max(1, self.chunk_size // self._views())
+            for start in range(0, x.shape[0], step):
+                chunk = x[start : start + step]
                 mask_model, clearance_model = self._models_for(chunk.shape[0])
                 p = self._calibrated(mask_model(chunk).double().cpu())
                 p_cage[start : start + chunk.shape[0]] = p
@@ -220,6 +223,11 @@ class CagePipeline:
                 frozen_copy(self.clearance_model, self.device),
             )
         return self._small_batch_models
+
+    def _views(self) -> int:
+        """The most symmetric copies either network averages over (1 for plain modules)."""
+        return max(int(getattr(model, "hparams", {}).get("symmetry_views", 1))
+                   for model in (self.mask_model, self.clearance_model))
 
     def evaluate_batch(
         self, object_disks: ArrayLike, tool_disks_list: Sequence[ArrayLike]

@@ -48,7 +48,7 @@ from cagelearn.disks import approximate_by_disks
 from cagelearn.geometry import Disks
 from cagelearn.models.calibrate import calibrate_mask
 from cagelearn.models.scores import scores_of, split_scores
-from cagelearn.models.symmetry import SYMMETRY_VIEWS as SYMMETRY_VIEWS_CHOICES
+from cagelearn.models.symmetry import SYMMETRY_VIEWS
 
 CPU_BAND = "outputs/datasets/pc_band-cpu"
 PAPER_BAND = "outputs/datasets/pc_band-paper"
@@ -83,7 +83,7 @@ network's val AUROC gained < 0.002 over its last 20,000 constant-lr steps). The 
 trains on BCE: chosen over the MSE of stage 1 by the natural val AP (0.6254 against 0.6203;
 the stage 1 network 0.5475; docs/pretrained.md)."""
 
-SYMMETRY_VIEWS = {"mask": 8, "clearance": 8}
+SHIPPED_VIEWS = {"mask": 8, "clearance": 8}
 """The symmetric copies each shipped network averages its raw output over when it evaluates
 (``symmetry_views``, :mod:`cagelearn.models.symmetry`; set on the trained weights, the mask
 network then recalibrated). 8 (all turns and mirrors) was chosen over 1 / 2 / 4 on the paper
@@ -463,7 +463,7 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
     ``runs/<task>_views<views>``), score, export and document the network of ``task`` in
     ``out_dir`` (default: the shipped weights' folder). ``anneal_steps``: the anneal stage's
     steps (None: :data:`ANNEAL`'s; 0: no anneal stage); ``views``: None:
-    :data:`SYMMETRY_VIEWS`' (1 for the VAE), 1: the trained weights as they are."""
+    :data:`SHIPPED_VIEWS`' (1 for the VAE), 1: the trained weights as they are."""
     run_dir = runs / task
     steps = None if task == "vae" else steps or STEPS[task]
     overrides = train_overrides(task, dataset, run_dir, steps or 0)
@@ -479,7 +479,7 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
         wall += stages[-1]["wall_time_s"]
     metrics = json.loads((run_dir / "metrics.json").read_text())
     best = resolve_checkpoint(run_dir)
-    views = SYMMETRY_VIEWS.get(task, 1) if views is None else views
+    views = SHIPPED_VIEWS.get(task, 1) if views is None else views
     calibration_dir = run_dir
     if views > 1:
         calibration_dir = runs / f"{task}_views{views}"
@@ -502,7 +502,7 @@ def build(task: str, dataset: str, steps: int | None, runs: Path,
                    + (f" --anneal-steps {anneal_steps}" if anneal_steps is not None
                       and anneal_steps != (ANNEAL[task].steps if task in ANNEAL else 0)
                       else "")
-                   + (f" --views {views}" if views != SYMMETRY_VIEWS.get(task, 1) else ""),
+                   + (f" --views {views}" if views != SHIPPED_VIEWS.get(task, 1) else ""),
         "overrides": stages[-1]["overrides"],
         "stages": stages,
         "symmetry_views": views,
@@ -554,9 +554,9 @@ def main() -> None:
     parser.add_argument("--anneal-steps", type=int, default=None,
                         help=f"steps of the cosine anneal stage after the first (default "
                              f"{ {k: a.steps for k, a in ANNEAL.items()} }; 0: none)")
-    parser.add_argument("--views", type=int, default=None, choices=SYMMETRY_VIEWS_CHOICES,
+    parser.add_argument("--views", type=int, default=None, choices=SYMMETRY_VIEWS,
                         help=f"symmetric copies the network evaluates over (default "
-                             f"{SYMMETRY_VIEWS}; 1: none)")
+                             f"{SHIPPED_VIEWS}; 1: none)")
     parser.add_argument("--runs", type=Path, default=Path("outputs/pretrained"),
                         help="where the training runs go (one folder per task)")
     parser.add_argument("--out", type=Path, default=PRETRAINED_DIR,

@@ -117,13 +117,21 @@ def test_the_views_can_be_overridden_at_load_time_but_not_for_a_vae(tmp_path) ->
 
 
 def test_a_symmetric_pipeline_gives_the_same_outputs_whatever_its_chunk_size(tmp_path) -> None:
-    """The pipeline runs ``chunk_size // views`` configurations per call of an 8-copy network;
-    the outputs do not depend on the chunking."""
+    """The pipeline runs ``chunk_size // views`` configurations per call of an 8-copy network,
+    so no call sees more than ``chunk_size`` images; the outputs do not depend on the
+    chunking."""
     from cagelearn.pipeline import CagePipeline
 
     mask, clearance = _module("mask", 8), _module("clearance", 8)
-    x = _images(20).numpy()
-    small = CagePipeline(mask, clearance, threshold=0.5, chunk_size=8).predict(x)
-    large = CagePipeline(mask, clearance, threshold=0.5, chunk_size=256).predict(x)
+    seen: list[int] = []
+    mask.net.register_forward_pre_hook(lambda _, args: seen.append(args[0].shape[0]))
+    x = _images(64).numpy()  # chunks above SMALL_BATCH configurations: the eager modules
+    large = CagePipeline(mask, clearance, threshold=0.5, chunk_size=512).predict(x)
+    assert seen == [512]  # all 64 configurations x 8 copies in one call
+    seen.clear()
+    small_pipe = CagePipeline(mask, clearance, threshold=0.5, chunk_size=256)
+    assert small_pipe.views == 8
+    small = small_pipe.predict(x)
+    assert seen == [256, 256]  # 32 configurations x 8 copies per call
     for a, b in zip(small, large, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)

@@ -191,7 +191,7 @@ class CagePipeline:
         p_cage = torch.empty(x.shape[0], dtype=torch.float64)
         q_cl = torch.full_like(p_cage, NOT_CAGED)
         with torch.inference_mode():
-            step = max(1, self.chunk_size // self._views())
+            step = max(1, self.chunk_size // self.views)
             for start in range(0, x.shape[0], step):
                 chunk = x[start : start + step]
                 mask_model, clearance_model = self._models_for(chunk.shape[0])
@@ -224,7 +224,8 @@ class CagePipeline:
             )
         return self._small_batch_models
 
-    def _views(self) -> int:
+    @property
+    def views(self) -> int:
         """The most symmetric copies either network averages over (1 for plain modules)."""
         return max(int(getattr(model, "hparams", {}).get("symmetry_views", 1))
                    for model in (self.mask_model, self.clearance_model))

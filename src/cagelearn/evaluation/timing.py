@@ -63,7 +63,8 @@ class PipelineTimings:
         typical_s: ``evaluate_batch`` at ``threshold`` (clearance network only where caged),
             which ran the clearance network on ``typical_caged`` (fraction) of the batch.
         mask_s, clearance_s, render_s: the mask network, the clearance network and the
-            renderer alone on the whole batch.
+            renderer alone on the whole batch in one call (for a network averaging over
+            symmetric copies, all ``views x batch`` images at once).
     """
 
     single_s: NDArray[np.float64]
@@ -116,7 +117,8 @@ def time_pipeline(
         clearance_s = median_seconds(lambda: worst.clearance_model(images), repeats)
     one_chunk = CagePipeline(pipe.mask_model, pipe.clearance_model,
                              threshold=WORST_CASE_THRESHOLD, device=pipe.device,
-                             chunk_size=len(tools), calibration=pipe.calibration)
+                             chunk_size=len(tools) * pipe.views,  # one network call
+                             calibration=pipe.calibration)
     return PipelineTimings(
         single_s=np.array(single),
         batch=len(tools),

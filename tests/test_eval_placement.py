@@ -8,11 +8,16 @@ from cagelearn.datasets import SHIPPED_DATASETS
 from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.placement import (
     PlacementTask,
-    best_mean_iou_threshold,
+    load_heatmaps,
     placement_grid,
     rank_correlation,
+)
+from cagelearn.evaluation.region_rule import (
+    best_mean_iou_threshold,
+    compare_rules,
     region_iou,
     region_scores,
+    tune_rules,
 )
 from cagelearn.tools import ToolKind
 
@@ -76,7 +81,8 @@ def test_placement_heatmaps(tmp_path, tiny_checkpoints):
     assert row["iou"] is None or 0 <= row["iou"] <= 1
     assert row["heatmap_s"] > 0 and row["all_placements_s"] > 0
     assert (tmp_path / "placement.png").stat().st_size > 10_000
-    assert r["threshold_mode"] == "fitted"  # the default
+    assert r["threshold_mode"] == "expected_iou" and r["threshold"] is None  # the default
+    assert row["pred_region"] >= 1  # the expected-IoU region is never empty
     # every heatmap is kept: the test one gives back the row's counts, the val ones tuned
     with np.load(tmp_path / r["heatmaps"]) as kept:
         valid, idx = kept["test/0/valid"], kept["test/0/idx"]
@@ -104,18 +110,35 @@ def test_placement_heatmaps_with_the_fitted_rule(tmp_path, tiny_checkpoints):
     r = run_eval("placement", tmp_path, tiny_checkpoints, "task.grid=16", "task.n_objects=2",
                  "task.repeats=1", "task.threshold_mode=fitted", "task.tune_objects=2")
     assert r["threshold_mode"] == "fitted" and r["threshold_source"] == "val placements"
-    assert r["fitted_rule"]["features"] == ["logit_p", "logit_p_below_top", "eps_col", "margin"]
-    assert 0 < r["threshold"] < 1 and len(r["fitted_rule"]["weights"]) == 4
+    assert r["region_model"]["features"] == ["logit_p", "logit_p_below_top", "eps_col", "margin"]
+    assert 0 < r["threshold"] < 1 and len(r["region_model"]["weights"]) == 4
     # every rule tuned on the same val heatmaps and scored on the same test heatmaps; the
-    # run's own region is the fitted rule's
-    assert set(r["rules"]) == {"absolute", "relative", "fitted"}
+    # run's own region is the fitted rule's, and the expected-IoU rule tunes no threshold
+    assert set(r["rules"]) == {"absolute", "relative", "fitted", "expected_iou"}
     assert r["rules"]["fitted"]["iou"] == [row["iou"] for row in r["objects"]]
     assert r["rules"]["fitted"]["threshold"] == r["threshold"]
+    assert r["rules"]["expected_iou"]["threshold"] is None
+    # the kept heatmaps rescore every rule to the same IoUs without labelling again
+    kept = load_heatmaps(tmp_path / r["heatmaps"])
+    assert [len(kept["val"]), len(kept["test"])] == [2, 2]
+    assert [h.object_id for h in kept["test"]] == [row["object"] for row in r["objects"]]
+    rescored = compare_rules(tune_rules(kept["val"], "fitted"), kept["test"])
+    assert {mode: v["iou"] for mode, v in rescored.items()} == {
+        mode: v["iou"] for mode, v in r["rules"].items()}
 
 
-def test_the_fitted_rule_refuses_a_given_threshold():
+def test_an_incomplete_heatmaps_file_is_refused_by_name(tmp_path):
+    path = tmp_path / "heatmaps.npz"
+    np.savez(path, **{"test/0/object": np.array("a"), "test/0/valid": np.ones((2, 2), bool)})
+    with pytest.raises(ValueError, match=r"heatmaps.npz lacks 'test/0/idx'"):
+        load_heatmaps(path)
+
+
+def test_the_model_rules_refuse_a_given_threshold_or_no_tuning_split():
     with pytest.raises(ValueError, match=r"'fitted' fits its rule.*threshold=0\.3"):
         PlacementTask(threshold_mode="fitted", threshold=0.3)
+    with pytest.raises(ValueError, match=r"'expected_iou' fits its rule.*tune_split=None"):
+        PlacementTask(threshold_mode="expected_iou", tune_split=None)
 
 
 def test_skipped_objects_continue_the_ranking_and_too_many_are_refused(tmp_path):

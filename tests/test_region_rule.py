@@ -1,13 +1,16 @@
-"""The fitted region rule of ``task=placement`` (``threshold_mode=fitted``): known answers."""
+"""The region rules of ``task=placement`` (``threshold_mode=fitted`` / ``expected_iou``): known
+answers."""
 
 import numpy as np
 import pytest
 
-from cagelearn.evaluation.placement import best_mean_iou_threshold, region_iou
 from cagelearn.evaluation.region_rule import (
+    best_mean_iou_threshold,
+    expected_iou_region,
     fit_logistic,
-    fit_region_rule,
+    fit_region_model,
     placement_features,
+    region_iou,
 )
 
 
@@ -47,10 +50,43 @@ def test_fitted_rule_finds_a_region_that_no_p_cage_threshold_finds():
         features.append(placement_features(p, q, eps, np.full(500, 0.3)))
         truths.append(margin > 0)
         p_levels.append(p)
-    rule = fit_region_rule(features, truths, best_mean_iou_threshold)
-    fitted = [region_iou(rule.probability(f) >= rule.threshold, t)
+    model = fit_region_model(features, truths)
+    threshold = best_mean_iou_threshold([model.probability(f) for f in features], truths)
+    fitted = [region_iou(model.probability(f) >= threshold, t)
               for f, t in zip(features, truths, strict=True)]
     assert min(fitted) > 0.95
+    expected = [region_iou(expected_iou_region(model.probability(f)), t)
+                for f, t in zip(features, truths, strict=True)]
+    assert min(expected) > 0.95
     t = best_mean_iou_threshold(p_levels, truths)
     by_p = [region_iou(p >= t, y) for p, y in zip(p_levels, truths, strict=True)]
     assert np.mean(by_p) < 0.7
+
+
+def _expected_iou(probability, region):
+    """The ratio of the expected intersection and union of ``region`` with the true region."""
+    intersection = probability[region].sum()
+    return intersection / (region.sum() + probability.sum() - intersection)
+
+
+def test_expected_iou_region_is_the_best_of_all_regions():
+    # brute force over every non-empty region of 10 placements: the top-k search is exact
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        p = rng.beta(0.5, 0.5, 10)
+        regions = (np.arange(1, 2**10)[:, None] >> np.arange(10)) & 1 == 1
+        best = max(_expected_iou(p, r) for r in regions)
+        assert _expected_iou(p, expected_iou_region(p)) == pytest.approx(best, rel=1e-12)
+
+
+def test_expected_iou_region_known_answers():
+    # certain placements: the region is exactly the caged ones
+    p = np.array([0.0, 1.0, 1.0, 0.0])
+    assert expected_iou_region(p).tolist() == [False, True, True, False]
+    # one certain placement beside an uncertain one: the uncertain one joins iff p >= 1/2
+    # (1 / (1 + p) against (1 + p) / 2)
+    assert expected_iou_region(np.array([1.0, 0.5])).tolist() == [True, True]
+    assert expected_iou_region(np.array([1.0, 0.4])).tolist() == [True, False]
+    # a heatmap without a likely cage still gets its most probable placement
+    assert expected_iou_region(np.array([0.01, 0.02, 0.0])).tolist() == [False, True, False]
+    assert expected_iou_region(np.zeros(0)).size == 0

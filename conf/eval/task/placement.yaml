@@ -8,7 +8,9 @@ grid: 64          # placements per side (grid x grid per heatmap, over the whole
 threshold: null     # p_cage threshold (absolute / relative); null: the best mean IoU on the tune_split heatmaps
 tune_split: val     # whose placement heatmaps choose the threshold (null: the calibrated one)
 tune_objects: 6     # heatmaps (objects of tune_split) that choose it
-threshold_mode: fitted    # fitted: a logistic rule on p_cage, eps_col and predicted Q_cl, fit on tune_split;
-                          # absolute: p_cage >= threshold; relative: >= threshold x heatmap max
+threshold_mode: expected_iou  # a logistic model of C_cage on p_cage, eps_col and predicted Q_cl, fit on
+                              # tune_split: expected_iou: per heatmap the region of the highest
+                              # expected IoU under it; fitted: its probability >= the best val threshold;
+                              # absolute: p_cage >= threshold; relative: >= threshold x heatmap max
 repeats: 3        # timed runs per heatmap (median)
 split: test       # where the objects come from

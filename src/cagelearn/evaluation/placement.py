@@ -10,11 +10,13 @@ geometrically and left out of every metric.
 The predicted region is ``p_cage >= threshold`` (``threshold_mode=absolute``),
 ``p_cage >= threshold * max p_cage`` over the heatmap's placements (``relative``: the
 placements nearly as likely caged as the heatmap's best, whatever the level of ``p_cage`` on
-that object), or the fitted rule of :mod:`cagelearn.evaluation.region_rule` (``fitted``: a
-logistic model on ``p_cage``, the tools' clearance and the predicted Q_cl). By default the
-threshold is the one with the best mean IoU on the heatmaps of ``tune_objects`` val objects,
-made the same way (a grid beside a partial cage is far richer in C_cage than the sampler's
-configurations, to which ``p_cage`` is calibrated); the fitted rule is fit on them too. With
+that object), or one of the two rules of :mod:`cagelearn.evaluation.region_rule` on a logistic
+model of C_cage on ``p_cage``, the tools' clearance and the predicted Q_cl: its probability at
+or above a threshold (``fitted``), or the region of the highest expected IoU under it
+(``expected_iou``, the default: no threshold). A threshold is the one with the best mean IoU on
+the heatmaps of ``tune_objects`` val objects, made the same way (a grid beside a partial cage
+is far richer in C_cage than the sampler's configurations, to which ``p_cage`` is calibrated);
+the model is fit on them too. With
 tuning heatmaps, every rule is tuned and scored on the same test heatmaps (``rules`` in the
 results), so the rules compare paired. Metrics per
 object: IoU of the predicted and true C_cage regions, Spearman rank correlation of the clearance
@@ -45,9 +47,15 @@ from cagelearn.caging.grid import batch_clearance, grid_resolution
 from cagelearn.data.schema import atomic_write_bytes
 from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.region_rule import (
-    FittedRegionRule,
-    fit_region_rule,
-    placement_features,
+    MODEL_MODES,
+    THRESHOLD_MODES,
+    ExpectedIoURule,
+    FittedRule,
+    RegionRule,
+    ThresholdRule,
+    compare_rules,
+    region_iou,
+    tune_rules,
 )
 from cagelearn.evaluation.scenes import ObjectScenes, split_objects
 from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD, median_seconds
@@ -66,16 +74,7 @@ COLLISION_RGB = (0.62, 0.62, 0.62)
 OBJECT_DRAW_COLOUR = "#222222"
 LABEL_CHUNK = 512  # ground-truth labels per progress step
 MAX_BASE_TRIES = 20  # C_cage rows tried for a base configuration whose moved tool matters
-THRESHOLD_MODES = ("absolute", "relative", "fitted")
 
-
-def region_scores(p_cage: NDArray[np.float64], mode: str) -> NDArray[np.float64]:
-    """What the region's threshold applies to: ``p_cage`` (``absolute``) or ``p_cage`` over its
-    maximum on the heatmap (``relative``; all zero stays zero)."""
-    if mode == "absolute" or p_cage.size == 0:
-        return p_cage
-    top = float(p_cage.max())
-    return p_cage / top if top > 0 else p_cage
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,35 +132,12 @@ class PlacementMaps:
     valid: NDArray[np.bool_]
 
 
-def region_iou(pred: NDArray[np.bool_], true: NDArray[np.bool_]) -> float | None:
-    """Intersection over union of two boolean regions (None if both are empty)."""
-    union = int(np.sum(pred | true))
-    return None if union == 0 else float(np.sum(pred & true) / union)
-
-
 def region_auroc(score: NDArray[np.float64], true: NDArray[np.bool_]) -> float | None:
     """AUROC of ``score`` for the ``true`` region (Mann-Whitney U; None if a class is empty)."""
     pos, neg = score[true], score[~true]
     if pos.size == 0 or neg.size == 0:
         return None
     return float(mannwhitneyu(pos, neg).statistic / (pos.size * neg.size))
-
-
-def best_mean_iou_threshold(scores: list[NDArray[np.float64]],
-                            truths: list[NDArray[np.bool_]]) -> float:
-    """The threshold on ``scores`` (one array per heatmap) with the best mean IoU of the
-    predicted (``score >= t``) and true regions over the heatmaps; candidates are the scores
-    themselves (ties: the highest)."""
-    candidates = np.unique(np.concatenate(scores))[::-1]
-    if candidates.size > 2000:
-        candidates = np.quantile(candidates, np.linspace(1, 0, 2000))
-    best, best_iou = float(candidates[0]), -1.0
-    for t in candidates:
-        ious = [region_iou(s >= t, y) for s, y in zip(scores, truths, strict=True)]
-        mean = float(np.mean([v for v in ious if v is not None] or [0.0]))
-        if mean > best_iou:
-            best, best_iou = float(t), mean
-    return min(max(best, 1e-9), 1 - 1e-9)
 
 
 def rank_correlation(a: NDArray[np.float64], b: NDArray[np.float64]) -> float | None:
@@ -200,77 +176,6 @@ HEATMAP_ARRAYS = ("idx", "p_cage", "q_net", "eps_col", "tolerance", "in_cage", "
 """The per-placement arrays of a :class:`HeatmapScene` that :func:`save_heatmaps` keeps."""
 
 
-def heatmap_features(heat: HeatmapScene) -> NDArray[np.float64]:
-    """The fitted rule's features ``(B, 4)`` of a heatmap's collision-free placements."""
-    return placement_features(heat.p_cage, heat.q_net, heat.eps_col, heat.tolerance)
-
-
-@dataclass(frozen=True)
-class ThresholdRule:
-    """The region ``region_scores(p_cage, mode) >= threshold`` (``absolute`` / ``relative``)."""
-
-    mode: str
-    threshold: float
-
-    def region(self, heat: HeatmapScene) -> NDArray[np.bool_]:
-        return region_scores(heat.p_cage, self.mode) >= self.threshold
-
-
-@dataclass(frozen=True)
-class FittedRule:
-    """The region of the fitted rule (:mod:`cagelearn.evaluation.region_rule`)."""
-
-    rule: FittedRegionRule
-
-    @property
-    def threshold(self) -> float:
-        return self.rule.threshold
-
-    def region(self, heat: HeatmapScene) -> NDArray[np.bool_]:
-        if heat.idx.size == 0:
-            return np.zeros(0, dtype=bool)
-        return self.rule.probability(heatmap_features(heat)) >= self.rule.threshold
-
-
-def tune_rule(mode: str, tuning: list[HeatmapScene]) -> ThresholdRule | FittedRule:
-    """The rule of ``mode`` with the best mean IoU on the ``tuning`` heatmaps (the fitted rule:
-    fit on their placements, then its threshold chosen so)."""
-    truths = [h.in_cage for h in tuning]
-    if mode == "fitted":
-        return FittedRule(fit_region_rule([heatmap_features(h) for h in tuning], truths,
-                                          best_mean_iou_threshold))
-    return ThresholdRule(mode, best_mean_iou_threshold(
-        [region_scores(h.p_cage, mode) for h in tuning], truths))
-
-
-def tune_rules(tuning: list[HeatmapScene], required: str) -> dict[str, ThresholdRule | FittedRule]:
-    """Every rule of :data:`THRESHOLD_MODES` tuned on the ``tuning`` heatmaps. The ``required``
-    mode's failure raises; another mode that cannot be tuned (e.g. fitted on heatmaps of one
-    class) is left out with a warning."""
-    rules: dict[str, ThresholdRule | FittedRule] = {}
-    for mode in THRESHOLD_MODES:
-        try:
-            rules[mode] = tune_rule(mode, tuning)
-        except ValueError as error:
-            if mode == required:
-                raise
-            log.warning("placement rule %r not compared: %s", mode, error)
-    return rules
-
-
-def compare_rules(rules: dict[str, ThresholdRule | FittedRule],
-                  test: list[HeatmapScene]) -> dict[str, Any]:
-    """Each rule scored on the ``test`` heatmaps: ``{mode: {threshold, mean_iou, iou (per test
-    heatmap, None where both regions are empty)}}``."""
-    compared = {}
-    for mode, rule in rules.items():
-        ious = [region_iou(rule.region(h), h.in_cage) for h in test]
-        known = [v for v in ious if v is not None]
-        compared[mode] = {"threshold": rule.threshold, "iou": ious,
-                          "mean_iou": float(np.mean(known)) if known else None}
-    return compared
-
-
 def save_heatmaps(path: Path, heatmaps: dict[str, list[HeatmapScene]]) -> None:
     """Write the heatmaps of each split (``{split: [heatmap, ...]}``) to one ``.npz``,
     atomically: per heatmap ``<split>/<i>/<array>`` for :data:`HEATMAP_ARRAYS` (over its
@@ -286,6 +191,44 @@ def save_heatmaps(path: Path, heatmaps: dict[str, list[HeatmapScene]]) -> None:
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     atomic_write_bytes(path, buffer.getvalue())
+
+
+@dataclass(frozen=True, eq=False)
+class StoredHeatmap:
+    """One heatmap as :func:`save_heatmaps` kept it: the object's id, the ``(grid, grid)``
+    collision-free placements ``valid`` and the :data:`HEATMAP_ARRAYS` over them."""
+
+    object_id: str
+    valid: NDArray[np.bool_]
+    idx: NDArray[np.int64]
+    p_cage: NDArray[np.float64]
+    q_net: NDArray[np.float64]
+    eps_col: NDArray[np.float64]
+    tolerance: NDArray[np.float64]
+    in_cage: NDArray[np.bool_]
+    q_cl: NDArray[np.float64]
+
+
+def load_heatmaps(path: Path) -> dict[str, list[StoredHeatmap]]:
+    """The heatmaps of each split in a ``heatmaps.npz`` of :func:`save_heatmaps`, in their
+    order (``ValueError`` naming the file and key where one is incomplete)."""
+    with np.load(path, allow_pickle=False) as kept:
+        names = set(kept.files)
+        splits: dict[str, int] = {}
+        for name in names:
+            split, index, _ = name.split("/")
+            splits[split] = max(splits.get(split, 0), int(index) + 1)
+        heatmaps: dict[str, list[StoredHeatmap]] = {}
+        for split, count in splits.items():
+            heatmaps[split] = []
+            for i in range(count):
+                keys = [f"{split}/{i}/{a}" for a in ("object", "valid", *HEATMAP_ARRAYS)]
+                missing = [k for k in keys if k not in names]
+                if missing:
+                    raise ValueError(f"{path} lacks {missing[0]!r}: not a complete heatmaps file")
+                obj, *arrays = (kept[k] for k in keys)
+                heatmaps[split].append(StoredHeatmap(str(obj), *arrays))
+    return heatmaps
 
 
 class PlacementTask:
@@ -309,17 +252,18 @@ class PlacementTask:
             placement grid beside a partial cage is in C_cage far more often than the sampler's
             configurations, so the natural-prevalence threshold would call too little caged).
         tune_objects: heatmaps (objects of ``tune_split``) that choose the threshold.
-        threshold_mode: ``fitted`` (the default: the logistic rule of
-            :mod:`cagelearn.evaluation.region_rule` fit on the ``tune_split`` heatmaps; takes
-            no threshold), ``absolute`` (the region is ``p_cage >= threshold``) or ``relative``
-            (``p_cage >= threshold * max p_cage`` on the heatmap; needs a given threshold in
-            (0, 1] or a ``tune_split``).
+        threshold_mode: ``expected_iou`` (the default) or ``fitted``: the region model of
+            :mod:`cagelearn.evaluation.region_rule` fit on the ``tune_split`` heatmaps, its
+            region of the highest expected IoU or its probability at or above the tuned
+            threshold (both take no threshold); ``absolute`` (the region is ``p_cage >=
+            threshold``) or ``relative`` (``p_cage >= threshold * max p_cage`` on the heatmap;
+            needs a given threshold in (0, 1] or a ``tune_split``).
     """
 
     def __init__(
         self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float | None = None,
         repeats: int = 3, split: str = "test", tune_split: str | None = "val",
-        tune_objects: int = 6, threshold_mode: str = "fitted", skip_objects: int = 0,
+        tune_objects: int = 6, threshold_mode: str = "expected_iou", skip_objects: int = 0,
     ) -> None:
         if not isinstance(n_objects, int) or n_objects < 1:
             raise ValueError(f"n_objects must be a positive int, got {n_objects!r}")
@@ -340,8 +284,8 @@ class PlacementTask:
                              f"{threshold_mode!r}")
         if threshold_mode == "relative" and threshold is None and tune_split is None:
             raise ValueError("threshold_mode='relative' needs a threshold or a tune_split")
-        if threshold_mode == "fitted" and (threshold is not None or tune_split is None):
-            raise ValueError(f"threshold_mode='fitted' fits its rule and threshold on the "
+        if threshold_mode in MODEL_MODES and (threshold is not None or tune_split is None):
+            raise ValueError(f"threshold_mode={threshold_mode!r} fits its rule on the "
                              f"tune_split heatmaps: it needs a tune_split and no threshold, got "
                              f"tune_split={tune_split!r}, threshold={threshold!r}")
         if threshold_mode == "relative" and threshold is not None and not 0 < threshold <= 1:
@@ -378,7 +322,7 @@ class PlacementTask:
         mode = self.threshold_mode
         pipe = context.pipeline(self.threshold if mode == "absolute" else None)
         tuning = self._tuning_heatmaps(context, pipe)
-        rule: ThresholdRule | FittedRule
+        rule: RegionRule
         rules = tune_rules(tuning, mode) if tuning else {}  # (no tuning with a given threshold)
         if self.threshold is not None:
             rule, source = ThresholdRule(mode, self.threshold), "given"
@@ -388,7 +332,7 @@ class PlacementTask:
             rule, source = ThresholdRule(mode, pipe.threshold), "pipeline"
         if mode == "absolute":
             pipe = pipe.with_threshold(rule.threshold)
-        elif mode == "fitted":  # its features need the clearance network on every placement
+        elif mode in MODEL_MODES:  # its features need the clearance network on every placement
             pipe = pipe.with_threshold(WORST_CASE_THRESHOLD)
         test_scenes = self._scenes(context, self.split, self.n_objects, self.skip_objects)
         test = self._heatmaps(pipe, test_scenes, np.random.default_rng(context.seed), self.split)
@@ -417,8 +361,8 @@ class PlacementTask:
             "threshold_mode": mode,
             "threshold_source": source,
         }
-        if isinstance(rule, FittedRule):
-            results["fitted_rule"] = rule.rule.to_dict()
+        if isinstance(rule, FittedRule | ExpectedIoURule):
+            results["region_model"] = rule.model.to_dict()
         if rules:
             results["rules"] = compare_rules(rules, test)
         return results
@@ -443,11 +387,11 @@ class PlacementTask:
         self, pipe: CagePipeline, obj: Disks, fixed: Disks, kind: ToolKind, theta: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """What one heatmap costs: the placement grid, then the pipeline on its collision-free
-        placements (and, for the fitted rule, their tools' clearance); ``p_cage`` and ``q_cl``
-        of those."""
+        placements (and, for a rule on the region model, their tools' clearance); ``p_cage``
+        and ``q_cl`` of those."""
         grid = placement_grid(obj, fixed, kind, theta, self.grid)
         tools = [t for t, ok in zip(grid.tools, grid.valid.flat, strict=True) if ok]
-        if self.threshold_mode == "fitted":
+        if self.threshold_mode in MODEL_MODES:
             batch_clearance(obj, tools)
         return pipe.evaluate_batch(obj, tools)
 

@@ -1,0 +1,137 @@
+"""``python -m sweeps.placement_rules RUN_DIR [RUN_DIR ...]``: the placement region rules compared
+on heatmaps already made, without labelling them again.
+
+Each ``RUN_DIR`` is the output folder of a ``python eval.py task=placement`` run, which keeps its
+tuning and test heatmaps in ``heatmaps.npz``. Per run, every rule of
+:data:`cagelearn.evaluation.region_rule.THRESHOLD_MODES` is tuned on the tuning heatmaps and
+scored on the test ones, and each rule is compared with ``--reference`` by the paired
+difference of IoU over the test objects (Student-t interval).
+
+``--curve N [N ...]`` also asks how many tuning heatmaps a rule needs: each run's tuning
+heatmaps are split ``--repeats`` times at random into ``N`` to tune on and the rest to score on,
+and each rule's mean IoU on the rest is summarised over the splits, with the paired difference
+to the reference per split.
+
+Writes ``OUT/placement_rules.json`` and ``OUT/placement_rules.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cagelearn.evaluation.placement import HEATMAPS_FILE, StoredHeatmap, load_heatmaps
+from cagelearn.evaluation.region_rule import THRESHOLD_MODES, compare_rules, tune_rules
+from cagelearn.report.seeds import t_interval
+
+REFERENCE = "expected_iou"
+
+
+def paired_interval(a: list[float | None], b: list[float | None]) -> dict[str, float | int]:
+    """Mean and Student-t 95 % interval of ``a - b`` over the items where both are known."""
+    d = [x - y for x, y in zip(a, b, strict=True) if x is not None and y is not None]
+    mean, _, low, high = t_interval(d)
+    return {"mean": mean, "low": low, "high": high, "n": len(d)}
+
+
+def rescore(tuning: list[StoredHeatmap], test: list[StoredHeatmap], reference: str
+            ) -> dict[str, Any]:
+    """Every rule tuned on ``tuning`` and scored on ``test``: ``{mode: {threshold, mean_iou,
+    iou, minus_reference}}`` (the paired difference to ``reference``)."""
+    scored = compare_rules(tune_rules(tuning, reference), test)
+    for row in scored.values():
+        row["minus_reference"] = paired_interval(row["iou"], scored[reference]["iou"])
+    return scored
+
+
+def tuning_curve(tuning: list[StoredHeatmap], counts: list[int], repeats: int, seed: int,
+                 reference: str) -> dict[int, dict[str, Any]]:
+    """Per count ``n``: ``repeats`` random splits of ``tuning`` into ``n`` to tune on and the rest
+    to score on; per rule the mean IoU over the rest per split, summarised over the splits, and
+    the paired difference to ``reference``."""
+    rng = np.random.default_rng(seed)
+    curve: dict[int, dict[str, Any]] = {}
+    for n in counts:
+        if not 1 <= n < len(tuning):
+            raise ValueError(f"a tuning curve at {n} heatmaps needs 1 <= n < {len(tuning)} "
+                             f"(the tuning heatmaps)")
+        means: dict[str, list[float]] = {}
+        for _ in range(repeats):
+            order = rng.permutation(len(tuning))
+            scored = compare_rules(tune_rules([tuning[i] for i in order[:n]], reference),
+                                   [tuning[i] for i in order[n:]])
+            for mode, row in scored.items():
+                means.setdefault(mode, []).append(row["mean_iou"])
+        curve[n] = {mode: {"mean": float(np.mean(v)), "sd_over_splits": float(np.std(v, ddof=1)),
+                           "minus_reference": paired_interval(v, means[reference])}
+                    for mode, v in means.items()}
+    return curve
+
+
+def _interval(d: dict[str, float | int]) -> str:
+    return f"{d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}]"
+
+
+def report(runs: dict[str, dict[str, Any]], curves: dict[str, dict[int, dict[str, Any]]],
+           reference: str) -> str:
+    """The markdown tables of :func:`main`'s results."""
+    differences = " | ".join(f"{m} − {reference}" for m in THRESHOLD_MODES if m != reference)
+    columns = f"{' | '.join(THRESHOLD_MODES)} | {differences} |"
+    rule = "|---" * (2 * len(THRESHOLD_MODES)) + "|"
+    lines = [f"| run (test objects) | {columns}", rule]
+    for name, scored in runs.items():
+        n = len(scored[reference]["iou"])
+        means = [f"{scored[m]['mean_iou']:.3f}" if m in scored else "–" for m in THRESHOLD_MODES]
+        diffs = [_interval(scored[m]["minus_reference"]) if m in scored else "–"
+                 for m in THRESHOLD_MODES if m != reference]
+        lines.append(f"| {name} ({n}) | {' | '.join(means)} | {' | '.join(diffs)} |")
+    for name, curve in curves.items():
+        lines += ["", f"| {name}: tuning heatmaps | {columns}", rule]
+        for n, rows in curve.items():
+            means = [f"{rows[m]['mean']:.3f} ± {rows[m]['sd_over_splits']:.3f}"
+                     for m in THRESHOLD_MODES]
+            diffs = [_interval(rows[m]["minus_reference"])
+                     for m in THRESHOLD_MODES if m != reference]
+            lines.append(f"| {n} | {' | '.join(means)} | {' | '.join(diffs)} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="task=placement output folders")
+    parser.add_argument("--tune-split", default="val")
+    parser.add_argument("--test-split", default="test")
+    parser.add_argument("--reference", default=REFERENCE, choices=THRESHOLD_MODES)
+    parser.add_argument("--curve", type=int, nargs="*", default=[],
+                        help="tuning-heatmap counts of the tuning curve (those below a run's own)")
+    parser.add_argument("--repeats", type=int, default=8, help="random splits per count")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("outputs/placement_rules_compared"))
+    args = parser.parse_args(argv)
+    runs, curves = {}, {}
+    for run in args.runs:
+        kept = load_heatmaps(run / HEATMAPS_FILE)
+        for split in (args.tune_split, args.test_split):
+            if split not in kept:
+                raise ValueError(f"{run / HEATMAPS_FILE} has no {split!r} heatmaps "
+                                 f"(splits: {sorted(kept)})")
+        runs[str(run)] = rescore(kept[args.tune_split], kept[args.test_split], args.reference)
+        counts = [n for n in args.curve if n < len(kept[args.tune_split])]  # the run's own
+        if counts:
+            curves[str(run)] = tuning_curve(kept[args.tune_split], counts, args.repeats,
+                                            args.seed, args.reference)
+    results = {"reference": args.reference, "runs": runs, "tuning_curves": curves}
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "placement_rules.json").write_text(json.dumps(results, indent=2))
+    text = report(runs, curves, args.reference)
+    (args.out / "placement_rules.md").write_text(text)
+    print(text, end="")
+    return results
+
+
+if __name__ == "__main__":
+    main()

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import io
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -148,21 +148,13 @@ def rank_correlation(a: NDArray[np.float64], b: NDArray[np.float64]) -> float | 
 
 
 @dataclass(frozen=True, eq=False)
-class HeatmapScene:
-    """One object's heatmap: the base configuration (``row``, ``moved`` tool slot), the fixed
-    tool disks, the moved tool's ``kind`` and angle, the grid, the flat indices ``idx`` of its
-    collision-free placements and, on those, the pipeline's ``p_cage`` / ``q_net`` (clearance
-    network on all), the tools' clearance ``eps_col`` and the labeller's error bound
-    ``tolerance`` (workspace units; both from the disks alone, the labeller's floats), and the
-    labeller's ``in_cage`` / ``q_cl``."""
+class HeatmapArrays:
+    """What :func:`save_heatmaps` keeps of a heatmap per collision-free placement ``(B,)``:
+    the flat grid indices ``idx``, the pipeline's ``p_cage`` / ``q_net`` (clearance network on
+    all), the tools' clearance ``eps_col`` and the labeller's error bound ``tolerance``
+    (workspace units; both from the disks alone, the labeller's floats), and the labeller's
+    ``in_cage`` / ``q_cl``."""
 
-    scene: ObjectScenes
-    row: int
-    moved: int
-    fixed: Disks
-    kind: ToolKind
-    theta: float
-    grid: PlacementGrid
     idx: NDArray[np.int64]
     p_cage: NDArray[np.float64]
     q_net: NDArray[np.float64]
@@ -172,8 +164,22 @@ class HeatmapScene:
     q_cl: NDArray[np.float64]
 
 
-HEATMAP_ARRAYS = ("idx", "p_cage", "q_net", "eps_col", "tolerance", "in_cage", "q_cl")
-"""The per-placement arrays of a :class:`HeatmapScene` that :func:`save_heatmaps` keeps."""
+HEATMAP_ARRAYS = tuple(f.name for f in fields(HeatmapArrays))
+
+
+@dataclass(frozen=True, eq=False)
+class HeatmapScene(HeatmapArrays):
+    """One object's heatmap: its :class:`HeatmapArrays`, the base configuration (``row``,
+    ``moved`` tool slot), the fixed tool disks, the moved tool's ``kind`` and angle, and the
+    grid."""
+
+    scene: ObjectScenes
+    row: int
+    moved: int
+    fixed: Disks
+    kind: ToolKind
+    theta: float
+    grid: PlacementGrid
 
 
 def save_heatmaps(path: Path, heatmaps: dict[str, list[HeatmapScene]]) -> None:
@@ -194,19 +200,12 @@ def save_heatmaps(path: Path, heatmaps: dict[str, list[HeatmapScene]]) -> None:
 
 
 @dataclass(frozen=True, eq=False)
-class StoredHeatmap:
-    """One heatmap as :func:`save_heatmaps` kept it: the object's id, the ``(grid, grid)``
-    collision-free placements ``valid`` and the :data:`HEATMAP_ARRAYS` over them."""
+class StoredHeatmap(HeatmapArrays):
+    """One heatmap as :func:`save_heatmaps` kept it: its :class:`HeatmapArrays`, the object's
+    id and the ``(grid, grid)`` collision-free placements ``valid``."""
 
     object_id: str
     valid: NDArray[np.bool_]
-    idx: NDArray[np.int64]
-    p_cage: NDArray[np.float64]
-    q_net: NDArray[np.float64]
-    eps_col: NDArray[np.float64]
-    tolerance: NDArray[np.float64]
-    in_cage: NDArray[np.bool_]
-    q_cl: NDArray[np.float64]
 
 
 def load_heatmaps(path: Path) -> dict[str, list[StoredHeatmap]]:
@@ -222,12 +221,12 @@ def load_heatmaps(path: Path) -> dict[str, list[StoredHeatmap]]:
         for split, count in splits.items():
             heatmaps[split] = []
             for i in range(count):
-                keys = [f"{split}/{i}/{a}" for a in ("object", "valid", *HEATMAP_ARRAYS)]
+                keys = [f"{split}/{i}/{a}" for a in (*HEATMAP_ARRAYS, "object", "valid")]
                 missing = [k for k in keys if k not in names]
                 if missing:
                     raise ValueError(f"{path} lacks {missing[0]!r}: not a complete heatmaps file")
-                obj, *arrays = (kept[k] for k in keys)
-                heatmaps[split].append(StoredHeatmap(str(obj), *arrays))
+                *arrays, obj, valid = (kept[k] for k in keys)
+                heatmaps[split].append(StoredHeatmap(*arrays, str(obj), valid))
     return heatmaps
 
 
@@ -439,10 +438,11 @@ class PlacementTask:
         labels = []
         for start in range(0, idx.size, LABEL_CHUNK):
             labels += label_batch(obj, tools[start : start + LABEL_CHUNK])
-        return HeatmapScene(scene, row, moved, fixed, kind, theta, grid, idx, p_cage, q_net,
-                            eps_col, tolerance,
+        return HeatmapScene(idx, p_cage, q_net, eps_col, tolerance,
                             np.array([lab.in_cage for lab in labels], dtype=bool),
-                            np.array([lab.q_cl for lab in labels]))
+                            np.array([lab.q_cl for lab in labels]),
+                            scene=scene, row=row, moved=moved, fixed=fixed, kind=kind,
+                            theta=theta, grid=grid)
 
     def _one_object(
         self, pipe: CagePipeline, heat: HeatmapScene, region: NDArray[np.bool_]

@@ -235,7 +235,8 @@ def tune_rule(mode: str, tuning: list[PlacementScores], model: RegionModel | Non
     its threshold chosen so)."""
     truths = [h.in_cage for h in tuning]
     if mode in MODEL_MODES:
-        model = model or fit_region_model([heatmap_features(h) for h in tuning], truths)
+        if model is None:
+            model = fit_region_model([heatmap_features(h) for h in tuning], truths)
         if mode == "expected_iou":
             return ExpectedIoURule(model)
         return FittedRule(model, best_mean_iou_threshold(

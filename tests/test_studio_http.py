@@ -19,6 +19,7 @@ from cagelearn.planning.schema import validate_proposals
 from cagelearn.studio import __main__ as studio_main
 from cagelearn.studio.app import create_app
 from cagelearn.studio.config import StudioConfig
+from cagelearn.studio.heatmap import Heatmap
 from cagelearn.studio.resources import Resources
 
 LIMIT = 200_000
@@ -274,3 +275,19 @@ def test_upload_names_are_reduced_to_a_safe_display_name():
     assert display_name("") == "upload" and display_name("x\x00\n.png") == "x.png"
     with pytest.raises(BadInput):
         upload_suffix("noext")
+
+
+def test_the_heatmap_predicts_a_region_and_scores_it_once_labelled():
+    # 4 collision-free placements of a 3 x 3 grid; p_cage {0.9, 0.6, 0.1, 0.05}: the
+    # expected-IoU region is the top 2 (1.5 / 2.15 against 0.9 / 1.75 and 1.6 / 3.05)
+    idx = np.array([0, 2, 4, 8])
+    p = np.array([0.1, 0.9, 0.6, 0.05])
+    heat = Heatmap(1, 3, np.arange(3.0), np.arange(3.0), idx, p, np.zeros(4), 0.5, 0.0,
+                   [np.zeros((1, 3))] * 4, np.argsort(-p, kind="stable"))
+    assert heat.summary()["region"] == [2, 4]
+    heat.true_in_cage.update({2: True, 4: False, 0: False})
+    assert heat.truth()["iou"] is None and not heat.truth()["done"]
+    heat.true_in_cage[8] = True
+    truth = heat.truth()
+    assert truth["done"] and truth["in_cage"] == [2, 8]
+    assert truth["iou"] == pytest.approx(1 / 3)  # {2, 4} against {2, 8}

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cagelearn.evaluation.placement import placement_grid
+from cagelearn.evaluation.region_rule import expected_iou_region, region_iou
 from cagelearn.geometry import Disks
 from cagelearn.planning.labelling import ThreadedLabeller
 from cagelearn.studio.formation import Formation
@@ -49,20 +50,33 @@ class Heatmap:
     truth_seconds: float | None = None
     cancelled: threading.Event = field(default_factory=threading.Event)
 
+    @property
+    def region(self) -> NDArray[np.int64]:
+        """Flat indices of the predicted region (the highest expected IoU under ``p_cage``)."""
+        return self.idx[expected_iou_region(self.p_cage)]
+
     def summary(self) -> dict[str, Any]:
         """What the page draws first (JSON-ready)."""
         return {"id": self.id, "size": self.size, "xs": self.xs.tolist(), "ys": self.ys.tolist(),
                 "idx": self.idx.tolist(), "p_cage": np.round(self.p_cage, 4).tolist(),
+                "region": self.region.tolist(),
                 "q_cl": np.round(self.q_net, 3).tolist(), "threshold": self.threshold,
                 "network_seconds": self.network_seconds, "labelled": 0,
                 "total": int(self.idx.size)}
 
     def truth(self) -> dict[str, Any]:
-        """The labeller's verdicts so far: flat indices in C_cage, how many are labelled."""
+        """The labeller's verdicts so far: flat indices in C_cage, how many are labelled, and
+        once all are, the predicted region's IoU with the true one (None before, or where both
+        are empty)."""
         found = dict(self.true_in_cage)
+        done = len(found) == self.idx.size
+        iou = None
+        if done:
+            true = np.array([found[int(k)] for k in self.idx], dtype=bool)
+            iou = region_iou(np.isin(self.idx, self.region), true)
         return {"id": self.id, "labelled": len(found), "total": int(self.idx.size),
                 "in_cage": sorted(k for k, v in found.items() if v),
-                "done": len(found) == self.idx.size, "seconds": self.truth_seconds}
+                "done": done, "seconds": self.truth_seconds, "iou": iou}
 
 
 def network_heatmap(resources: Resources, object_disks: Disks, formation: Formation,

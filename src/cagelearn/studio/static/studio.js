@@ -73,20 +73,22 @@ function drawHeat() {
   off.getContext("2d").putImageData(img, 0, 0);
   ctx.imageSmoothingEnabled = false;
   const cell = h.xs[1] - h.xs[0], [x0, y0] = toCanvas(h.xs[0] - cell / 2, h.ys[0] + cell / 2);
-  const w = n * cell * scale();
+  const px = cell * scale(), w = n * px;
   ctx.globalAlpha = 0.85; ctx.drawImage(off, x0, y0, w, w); ctx.globalAlpha = 1;
-  if (S.truth && S.truth.in_cage.length) {  // the labeller's region, outlined where known
-    const inside = new Set(S.truth.in_cage), px = cell * scale();
-    ctx.strokeStyle = "#d00"; ctx.lineWidth = 2; ctx.beginPath();
-    for (const k of inside) {
-      const r = Math.floor(k / n), c = k % n, x = x0 + c * px, y = y0 + r * px;
-      if (r === 0 || !inside.has(k - n)) { ctx.moveTo(x, y); ctx.lineTo(x + px, y); }
-      if (r === n - 1 || !inside.has(k + n)) { ctx.moveTo(x, y + px); ctx.lineTo(x + px, y + px); }
-      if (c === 0 || !inside.has(k - 1)) { ctx.moveTo(x, y); ctx.lineTo(x, y + px); }
-      if (c === n - 1 || !inside.has(k + 1)) { ctx.moveTo(x + px, y); ctx.lineTo(x + px, y + px); }
-    }
-    ctx.stroke();
+  outline(new Set(h.region), n, x0, y0, px, "#000", [4, 3]);  // the predicted region, dashed
+  if (S.truth && S.truth.in_cage.length)  // the labeller's region, outlined where known
+    outline(new Set(S.truth.in_cage), n, x0, y0, px, "#d00", []);
+}
+function outline(inside, n, x0, y0, px, colour, dash) {  // the border of a set of grid cells
+  ctx.strokeStyle = colour; ctx.lineWidth = 2; ctx.setLineDash(dash); ctx.beginPath();
+  for (const k of inside) {
+    const r = Math.floor(k / n), c = k % n, x = x0 + c * px, y = y0 + r * px;
+    if (r === 0 || !inside.has(k - n)) { ctx.moveTo(x, y); ctx.lineTo(x + px, y); }
+    if (r === n - 1 || !inside.has(k + n)) { ctx.moveTo(x, y + px); ctx.lineTo(x + px, y + px); }
+    if (c === 0 || !inside.has(k - 1)) { ctx.moveTo(x, y); ctx.lineTo(x, y + px); }
+    if (c === n - 1 || !inside.has(k + 1)) { ctx.moveTo(x + px, y); ctx.lineTo(x + px, y + px); }
   }
+  ctx.stroke(); ctx.setLineDash([]);
 }
 function draw() {
   ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, canvas.width, canvas.height);
@@ -296,7 +298,7 @@ async function heatmap() {
     const h = await post("/heatmap", { formation: formationBody(), moved: S.selected });
     if (seq !== S.moveSeq) return;
     S.heat = h; S.truth = null; draw();
-    $("heatmap-status").textContent = `networks: ${h.total} placements in ${(1000 * h.network_seconds).toFixed(0)} ms (blue: p_cage, full at the threshold ${h.threshold.toFixed(2)}; grey: collision); labeller's region (red) …`;
+    $("heatmap-status").textContent = `networks: ${h.total} placements in ${(1000 * h.network_seconds).toFixed(0)} ms (blue: p_cage, full at the threshold ${h.threshold.toFixed(2)}; grey: collision; dashed: predicted region, ${h.region.length} placements); labeller's region (red) …`;
     pollTruth(h.id, seq);
   } catch (e) { $("heatmap-status").textContent = ""; say(e.message); }
 }
@@ -306,7 +308,7 @@ async function pollTruth(id, seq) {
   try { t = await api(`/heatmap/${id}/truth`); } catch (e) { return; }
   if (seq !== S.moveSeq) return;
   S.truth = t; draw();
-  $("heatmap-status").textContent = `networks: ${S.heat.total} placements in ${(1000 * S.heat.network_seconds).toFixed(0)} ms (blue: p_cage, full at ${S.heat.threshold.toFixed(2)}; grey: collision) · labeller (red outline): ${t.labelled}/${t.total} placements` + (t.done ? `, ${t.in_cage.length} in C_cage, ${t.seconds.toFixed(1)} s` : " …");
+  $("heatmap-status").textContent = `networks: ${S.heat.total} placements in ${(1000 * S.heat.network_seconds).toFixed(0)} ms (blue: p_cage, full at ${S.heat.threshold.toFixed(2)}; grey: collision; dashed: predicted region, ${S.heat.region.length} placements) · labeller (red outline): ${t.labelled}/${t.total} placements` + (t.done ? `, ${t.in_cage.length} in C_cage, ${t.seconds.toFixed(1)} s` + (t.iou === null ? "" : `; predicted region's IoU ${t.iou.toFixed(2)}`) : " …");
   if (!t.done) setTimeout(() => pollTruth(id, seq), 300);
 }
 

@@ -132,6 +132,9 @@ def test_an_incomplete_heatmaps_file_is_refused_by_name(tmp_path):
     np.savez(path, **{"test/0/object": np.array("a"), "test/0/valid": np.ones((2, 2), bool)})
     with pytest.raises(ValueError, match=r"heatmaps.npz lacks 'test/0/idx'"):
         load_heatmaps(path)
+    np.savez(path, p_cage=np.zeros(3))  # some other .npz
+    with pytest.raises(ValueError, match=r"holds 'p_cage', not a <split>/<i>/<array> key"):
+        load_heatmaps(path)
 
 
 def test_the_model_rules_refuse_a_given_threshold_or_no_tuning_split():

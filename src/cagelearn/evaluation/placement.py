@@ -16,10 +16,9 @@ or above a threshold (``fitted``), or the region of the highest expected IoU und
 (``expected_iou``, the default: no threshold). A threshold is the one with the best mean IoU on
 the heatmaps of ``tune_objects`` val objects, made the same way (a grid beside a partial cage
 is far richer in C_cage than the sampler's configurations, to which ``p_cage`` is calibrated);
-the model is fit on them too. With
-tuning heatmaps, every rule is tuned and scored on the same test heatmaps (``rules`` in the
-results), so the rules compare paired. Metrics per
-object: IoU of the predicted and true C_cage regions, Spearman rank correlation of the clearance
+the model is fit on them too. With tuning heatmaps, every rule is tuned and scored on the same
+test heatmaps (``rules`` in the results), so the rules compare paired. Metrics per object:
+IoU of the predicted and true C_cage regions, Spearman rank correlation of the clearance
 network's Q_cl with the true Q_cl inside the true region, AUROC of ``p_cage`` for the true
 region, and the wall time of one heatmap (placement grid + pipeline on the collision-free
 placements; also the pipeline on all ``grid^2`` placements), medians of ``repeats``.
@@ -74,7 +73,6 @@ COLLISION_RGB = (0.62, 0.62, 0.62)
 OBJECT_DRAW_COLOUR = "#222222"
 LABEL_CHUNK = 512  # ground-truth labels per progress step
 MAX_BASE_TRIES = 20  # C_cage rows tried for a base configuration whose moved tool matters
-
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,8 +213,11 @@ def load_heatmaps(path: Path) -> dict[str, list[StoredHeatmap]]:
         names = set(kept.files)
         splits: dict[str, int] = {}
         for name in names:
-            split, index, _ = name.split("/")
-            splits[split] = max(splits.get(split, 0), int(index) + 1)
+            parts = name.split("/")
+            if len(parts) != 3 or not parts[1].isdigit():
+                raise ValueError(f"{path} holds {name!r}, not a <split>/<i>/<array> key of "
+                                 f"a heatmaps file")
+            splits[parts[0]] = max(splits.get(parts[0], 0), int(parts[1]) + 1)
         heatmaps: dict[str, list[StoredHeatmap]] = {}
         for split, count in splits.items():
             heatmaps[split] = []

@@ -1,4 +1,5 @@
-"""Shared pytest setup: headless plotting, tiny trained checkpoints of the shipped data."""
+"""Shared pytest setup: headless plotting, the worker count, tiny trained checkpoints of the
+shipped data."""
 
 import os
 
@@ -28,6 +29,17 @@ def train_tiny(task: str, path: Path) -> CageLitModule:
     trainer.fit(model, datamodule=datamodule)
     trainer.save_checkpoint(path)
     return model.eval()
+
+
+MAX_WORKERS = 4
+"""Test processes at most (each runs subprocesses of its own; memory, not cores, bounds it)."""
+
+
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: one worker per core this process may use (never the machine's load), at
+    most :data:`MAX_WORKERS`. Tests run file by file (``--dist loadfile``), so a module's
+    fixtures are built once."""
+    return max(1, min(MAX_WORKERS, len(os.sched_getaffinity(0))))
 
 
 @pytest.fixture(scope="session")

@@ -7,6 +7,10 @@ tuning and test heatmaps in ``heatmaps.npz``. Per run, every rule of
 scored on the test ones, and each rule is compared with ``--reference`` by the paired
 difference of IoU over the test objects (Student-t interval).
 
+``--shipped`` scores the shipped region model's two rules (``expected_iou_shipped``,
+``fitted_shipped``; :mod:`cagelearn.evaluation.shipped_region`) beside the tuned ones, for runs
+of the shipped networks.
+
 ``--curve N [N ...]`` also asks how many tuning heatmaps a rule needs: each run's tuning
 heatmaps are split ``--repeats`` times at random into ``N`` to tune on and the rest to score on,
 and each rule's mean IoU on the rest is summarised over the splits, with the paired difference
@@ -25,7 +29,13 @@ from typing import Any
 import numpy as np
 
 from cagelearn.evaluation.placement import HEATMAPS_FILE, StoredHeatmap, load_heatmaps
-from cagelearn.evaluation.region_rule import THRESHOLD_MODES, compare_rules, tune_rules
+from cagelearn.evaluation.region_rule import (
+    THRESHOLD_MODES,
+    RegionRule,
+    compare_rules,
+    tune_rules,
+)
+from cagelearn.evaluation.shipped_region import ShippedRegionModel, load_region_model
 from cagelearn.report.seeds import t_interval
 
 REFERENCE = "expected_iou"
@@ -38,11 +48,15 @@ def paired_interval(a: list[float | None], b: list[float | None]) -> dict[str, f
     return {"mean": mean, "low": low, "high": high, "n": len(d)}
 
 
-def rescore(tuning: list[StoredHeatmap], test: list[StoredHeatmap], reference: str
-            ) -> dict[str, Any]:
-    """Every rule tuned on ``tuning`` and scored on ``test``: ``{mode: {threshold, mean_iou,
-    iou, minus_reference}}`` (the paired difference to ``reference``)."""
-    scored = compare_rules(tune_rules(tuning, reference), test)
+def rescore(tuning: list[StoredHeatmap], test: list[StoredHeatmap], reference: str,
+            shipped: ShippedRegionModel | None = None) -> dict[str, Any]:
+    """Every rule tuned on ``tuning`` (and, given ``shipped``, its rules as
+    ``<mode>_shipped``) scored on ``test``: ``{rule: {threshold, mean_iou, iou,
+    minus_reference}}`` (the paired difference to ``reference``)."""
+    rules: dict[str, RegionRule] = dict(tune_rules(tuning, reference))
+    if shipped is not None:
+        rules |= shipped.named_rules()
+    scored = compare_rules(rules, test)
     for row in scored.values():
         row["minus_reference"] = paired_interval(row["iou"], scored[reference]["iou"])
     return scored
@@ -76,19 +90,25 @@ def _interval(d: dict[str, float | int]) -> str:
     return f"{d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}]"
 
 
+def _columns(names: list[str], reference: str) -> tuple[str, str]:
+    differences = " | ".join(f"{m} − {reference}" for m in names if m != reference)
+    return f"{' | '.join(names)} | {differences} |", "|---" * (2 * len(names)) + "|"
+
+
 def report(runs: dict[str, dict[str, Any]], curves: dict[str, dict[int, dict[str, Any]]],
            reference: str) -> str:
     """The markdown tables of :func:`main`'s results."""
-    differences = " | ".join(f"{m} − {reference}" for m in THRESHOLD_MODES if m != reference)
-    columns = f"{' | '.join(THRESHOLD_MODES)} | {differences} |"
-    rule = "|---" * (2 * len(THRESHOLD_MODES)) + "|"
+    names = list(THRESHOLD_MODES) + sorted({m for s in runs.values() for m in s}
+                                          - set(THRESHOLD_MODES))
+    columns, rule = _columns(names, reference)
     lines = [f"| run (test objects) | {columns}", rule]
     for name, scored in runs.items():
         n = len(scored[reference]["iou"])
-        means = [f"{scored[m]['mean_iou']:.3f}" if m in scored else "–" for m in THRESHOLD_MODES]
+        means = [f"{scored[m]['mean_iou']:.3f}" if m in scored else "–" for m in names]
         diffs = [_interval(scored[m]["minus_reference"]) if m in scored else "–"
-                 for m in THRESHOLD_MODES if m != reference]
+                 for m in names if m != reference]
         lines.append(f"| {name} ({n}) | {' | '.join(means)} | {' | '.join(diffs)} |")
+    columns, rule = _columns(list(THRESHOLD_MODES), reference)
     for name, curve in curves.items():
         lines += ["", f"| {name}: tuning heatmaps | {columns}", rule]
         for n, rows in curve.items():
@@ -109,17 +129,21 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--curve", type=int, nargs="*", default=[],
                         help="tuning-heatmap counts of the tuning curve (those below a run's own)")
     parser.add_argument("--repeats", type=int, default=8, help="random splits per count")
+    parser.add_argument("--shipped", action="store_true",
+                        help="also score the shipped region model (runs of the shipped networks)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("outputs/placement_rules_compared"))
     args = parser.parse_args(argv)
     runs, curves = {}, {}
+    shipped = load_region_model() if args.shipped else None
     for run in args.runs:
         kept = load_heatmaps(run / HEATMAPS_FILE)
         for split in (args.tune_split, args.test_split):
             if split not in kept:
                 raise ValueError(f"{run / HEATMAPS_FILE} has no {split!r} heatmaps "
                                  f"(splits: {sorted(kept)})")
-        runs[str(run)] = rescore(kept[args.tune_split], kept[args.test_split], args.reference)
+        runs[str(run)] = rescore(kept[args.tune_split], kept[args.test_split], args.reference,
+                                 shipped)
         counts = [n for n in args.curve if n < len(kept[args.tune_split])]  # the run's own
         if counts:
             curves[str(run)] = tuning_curve(kept[args.tune_split], counts, args.repeats,

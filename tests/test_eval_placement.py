@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from eval_run import run_eval
 
+import cagelearn.evaluation.placement as placement
 from cagelearn.datasets import SHIPPED_DATASETS
 from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.placement import (
@@ -66,14 +67,17 @@ def test_a_relative_threshold_without_tuning_heatmaps_is_refused(tmp_path):
     # the pipeline's own threshold is a p_cage level, which a fraction of the maximum is not
     context = EvalContext(out_dir=tmp_path, seed=0, data_root=SHIPPED_DATASETS["pc_band"],
                           mask_model="pretrained", clearance_model="pretrained", device="cpu")
-    task = PlacementTask(threshold_mode="relative", tune_split="holdout")
+    task = PlacementTask(threshold_mode="relative", tune_split="holdout", tune_objects=6)
     with pytest.raises(ValueError, match=r"'relative' needs tuning heatmaps.*no 'holdout'"):
         task.run(context)
+    with pytest.raises(ValueError, match=r"'relative' needs a threshold or tuning heatmaps.*"
+                                         r"tune_objects=0"):
+        PlacementTask(threshold_mode="relative")
 
 
 def test_placement_heatmaps(tmp_path, tiny_checkpoints):
     r = run_eval("placement", tmp_path, tiny_checkpoints, "task.grid=16", "task.n_objects=1",
-                 "task.repeats=1")
+                 "task.repeats=1", "task.tune_objects=1")
     assert r["placements_per_heatmap"] == 256 and len(r["objects"]) == 1
     row = r["objects"][0]
     assert 0 < row["valid_placements"] < 256
@@ -137,11 +141,34 @@ def test_an_incomplete_heatmaps_file_is_refused_by_name(tmp_path):
         load_heatmaps(path)
 
 
-def test_the_model_rules_refuse_a_given_threshold_or_no_tuning_split():
-    with pytest.raises(ValueError, match=r"'fitted' fits its rule.*threshold=0\.3"):
+def test_the_model_rules_refuse_a_threshold_and_other_networks_without_tuning(
+        tmp_path, tiny_checkpoints):
+    with pytest.raises(ValueError, match=r"'fitted' takes its rule from a region model.*0\.3"):
         PlacementTask(threshold_mode="fitted", threshold=0.3)
-    with pytest.raises(ValueError, match=r"'expected_iou' fits its rule.*tune_split=None"):
-        PlacementTask(threshold_mode="expected_iou", tune_split=None)
+    # without tuning heatmaps the shipped region model, which reads the shipped networks only
+    context = EvalContext(out_dir=tmp_path, seed=0, data_root=SHIPPED_DATASETS["pc_band"],
+                          mask_model=tiny_checkpoints["mask"],
+                          clearance_model=tiny_checkpoints["clearance"], device="cpu")
+    for task in (PlacementTask(), PlacementTask(tune_split=None, tune_objects=6)):
+        with pytest.raises(ValueError, match=rf"shipped networks only, but models.mask="
+                                             rf"{tiny_checkpoints['mask']}.*task.tune_objects=N"):
+            task.run(context)
+    assert not (tmp_path / "results.json").exists()
+
+
+def test_a_stale_shipped_region_model_is_refused_only_where_it_is_needed(tmp_path, monkeypatch):
+    """Networks retrained since the region model was fit: a run without tuning heatmaps fails,
+    one with them (which makes the heatmaps that refit it) leaves the stale model out."""
+    def stale():
+        raise ValueError("region_model.json was fit for other networks: refit it")
+
+    monkeypatch.setattr(placement, "load_region_model", stale)
+    context = EvalContext(out_dir=tmp_path, seed=0, data_root=SHIPPED_DATASETS["pc_band"],
+                          mask_model="pretrained", clearance_model="pretrained", device="cpu")
+    task = PlacementTask(tune_objects=6)
+    assert task._shipped_region_model(context, needed=False) is None
+    with pytest.raises(ValueError, match="refit it"):
+        task._shipped_region_model(context, needed=True)
 
 
 def test_skipped_objects_continue_the_ranking_and_too_many_are_refused(tmp_path):

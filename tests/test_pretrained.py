@@ -22,6 +22,7 @@ from cagelearn.checkpoints import (
     pretrained_manifest,
     sha256_of,
 )
+from cagelearn.evaluation.shipped_region import load_region_model
 from cagelearn.models.scores import split_scores
 from cagelearn.pipeline import CagePipeline
 from sweeps.pretrained import DATASETS
@@ -132,6 +133,10 @@ def test_every_eval_task_runs_on_the_shipped_networks(task: str, tmp_path) -> No
     assert results
     config = (tmp_path / ".hydra" / "config.yaml").read_text()
     assert "mask: pretrained" in config and "clearance: pretrained" in config
+    if task == "placement":  # no tuning heatmaps: the region model shipped with the networks
+        assert results["threshold_source"] == "shipped region model"
+        assert results["region_model"] == load_region_model().model.to_dict()
+        assert "val/0/p_cage" not in np.load(tmp_path / results["heatmaps"]).files
 
 
 def test_a_photo_query_runs_on_the_defaults(tmp_path) -> None:

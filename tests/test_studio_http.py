@@ -278,11 +278,11 @@ def test_upload_names_are_reduced_to_a_safe_display_name():
 
 
 def test_the_heatmap_predicts_a_region_and_scores_it_once_labelled():
-    # 4 collision-free placements of a 3 x 3 grid; p_cage {0.9, 0.6, 0.1, 0.05}: the
+    # 4 collision-free placements of a 3 x 3 grid; region-model P {0.9, 0.6, 0.1, 0.05}: the
     # expected-IoU region is the top 2 (1.5 / 2.15 against 0.9 / 1.75 and 1.6 / 3.05)
     idx = np.array([0, 2, 4, 8])
     p = np.array([0.1, 0.9, 0.6, 0.05])
-    heat = Heatmap(1, 3, np.arange(3.0), np.arange(3.0), idx, p, np.zeros(4), 0.5, 0.0,
+    heat = Heatmap(1, 3, np.arange(3.0), np.arange(3.0), idx, p, np.zeros(4), p, 0.5, 0.0,
                    [np.zeros((1, 3))] * 4, np.argsort(-p, kind="stable"))
     assert heat.summary()["region"] == [2, 4]
     heat.true_in_cage.update({2: True, 4: False, 0: False})

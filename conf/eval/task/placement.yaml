@@ -6,11 +6,12 @@ skip_objects: 0   # of those (ranked by partial cages), pass over the first skip
 n_tools: 4        # tools of the base configuration; n_tools - 1 stay fixed
 grid: 64          # placements per side (grid x grid per heatmap, over the whole workspace)
 threshold: null     # p_cage threshold (absolute / relative); null: the best mean IoU on the tune_split heatmaps
-tune_split: val     # whose placement heatmaps choose the threshold (null: the calibrated one)
-tune_objects: 6     # heatmaps (objects of tune_split) that choose it
-threshold_mode: expected_iou  # a logistic model of C_cage on p_cage, eps_col and predicted Q_cl, fit on
-                              # tune_split: expected_iou: per heatmap the region of the highest
-                              # expected IoU under it; fitted: its probability >= the best val threshold;
-                              # absolute: p_cage >= threshold; relative: >= threshold x heatmap max
+tune_split: val     # whose placement heatmaps choose the threshold or fit the region model
+tune_objects: 0     # tuning heatmaps (objects of tune_split); 0: none, the shipped region model
+                    # (shipped networks only) or the calibrated threshold (absolute)
+threshold_mode: expected_iou  # a logistic model of C_cage on p_cage, eps_col and predicted Q_cl (shipped,
+                              # or fit on the tuning heatmaps): expected_iou: per heatmap the region of
+                              # the highest expected IoU under it; fitted: its probability >= the best
+                              # val threshold; absolute: p_cage >= threshold; relative: >= threshold x heatmap max
 repeats: 3        # timed runs per heatmap (median)
 split: test       # where the objects come from

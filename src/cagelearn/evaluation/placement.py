@@ -13,11 +13,13 @@ placements nearly as likely caged as the heatmap's best, whatever the level of `
 that object), or one of the two rules of :mod:`cagelearn.evaluation.region_rule` on a logistic
 model of C_cage on ``p_cage``, the tools' clearance and the predicted Q_cl: its probability at
 or above a threshold (``fitted``), or the region of the highest expected IoU under it
-(``expected_iou``, the default: no threshold). A threshold is the one with the best mean IoU on
-the heatmaps of ``tune_objects`` val objects, made the same way (a grid beside a partial cage
-is far richer in C_cage than the sampler's configurations, to which ``p_cage`` is calibrated);
-the model is fit on them too. With tuning heatmaps, every rule is tuned and scored on the same
-test heatmaps (``rules`` in the results), so the rules compare paired. Metrics per object:
+(``expected_iou``, the default: no threshold). For the shipped networks the model ships too
+(:mod:`cagelearn.evaluation.shipped_region`, fit on val heatmaps), so the default run makes no
+tuning heatmaps. With ``tune_objects`` val objects, their heatmaps, made the same way (a grid
+beside a partial cage is far richer in C_cage than the sampler's configurations, to which
+``p_cage`` is calibrated), choose the threshold with the best mean IoU and fit the model; every
+rule is then tuned and scored on the same test heatmaps (``rules`` in the results), so the
+rules compare paired. Metrics per object:
 IoU of the predicted and true C_cage regions, Spearman rank correlation of the clearance
 network's Q_cl with the true Q_cl inside the true region, AUROC of ``p_cage`` for the true
 region, and the wall time of one heatmap (placement grid + pipeline on the collision-free
@@ -57,6 +59,11 @@ from cagelearn.evaluation.region_rule import (
     tune_rules,
 )
 from cagelearn.evaluation.scenes import ObjectScenes, split_objects
+from cagelearn.evaluation.shipped_region import (
+    ShippedRegionModel,
+    are_shipped,
+    load_region_model,
+)
 from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD, median_seconds
 from cagelearn.geometry import WORKSPACE_HALF, Disks, signed_distance
 from cagelearn.pipeline import CagePipeline
@@ -251,19 +258,24 @@ class PlacementTask:
         tune_split: the split whose heatmaps choose the threshold (made as the test ones; a
             placement grid beside a partial cage is in C_cage far more often than the sampler's
             configurations, so the natural-prevalence threshold would call too little caged).
-        tune_objects: heatmaps (objects of ``tune_split``) that choose the threshold.
+        tune_objects: heatmaps (objects of ``tune_split``) that choose the threshold or fit
+            the region model; 0 (the default): none, so the model rules take the shipped
+            region model (:mod:`cagelearn.evaluation.shipped_region`; the shipped networks
+            only) and ``absolute`` the pipeline's threshold. With tuning heatmaps and the
+            shipped networks, the shipped model's rules are scored beside the tuned ones
+            (``rules``: ``<mode>_shipped``).
         threshold_mode: ``expected_iou`` (the default) or ``fitted``: the region model of
-            :mod:`cagelearn.evaluation.region_rule` fit on the ``tune_split`` heatmaps, its
-            region of the highest expected IoU or its probability at or above the tuned
-            threshold (both take no threshold); ``absolute`` (the region is ``p_cage >=
-            threshold``) or ``relative`` (``p_cage >= threshold * max p_cage`` on the heatmap;
-            needs a given threshold in (0, 1] or a ``tune_split``).
+            :mod:`cagelearn.evaluation.region_rule` (the shipped one, or fit on the tuning
+            heatmaps), its region of the highest expected IoU or its probability at or above
+            the tuned threshold (both take no threshold); ``absolute`` (the region is ``p_cage
+            >= threshold``) or ``relative`` (``p_cage >= threshold * max p_cage`` on the
+            heatmap; needs a given threshold in (0, 1] or tuning heatmaps).
     """
 
     def __init__(
         self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float | None = None,
         repeats: int = 3, split: str = "test", tune_split: str | None = "val",
-        tune_objects: int = 6, threshold_mode: str = "expected_iou", skip_objects: int = 0,
+        tune_objects: int = 0, threshold_mode: str = "expected_iou", skip_objects: int = 0,
     ) -> None:
         if not isinstance(n_objects, int) or n_objects < 1:
             raise ValueError(f"n_objects must be a positive int, got {n_objects!r}")
@@ -276,18 +288,20 @@ class PlacementTask:
             raise ValueError(f"repeats must be a positive int, got {repeats!r}")
         self.n_objects, self.n_tools, self.grid = n_objects, n_tools, grid
         self.threshold, self.repeats, self.split = threshold, repeats, split
-        if not isinstance(tune_objects, int) or tune_objects < 1:
-            raise ValueError(f"tune_objects must be a positive int, got {tune_objects!r}")
+        if isinstance(tune_objects, bool) or not isinstance(tune_objects, int) or tune_objects < 0:
+            raise ValueError(f"tune_objects must be an int >= 0, got {tune_objects!r}")
         self.tune_split, self.tune_objects = tune_split, tune_objects
         if threshold_mode not in THRESHOLD_MODES:
             raise ValueError(f"threshold_mode must be one of {THRESHOLD_MODES}, got "
                              f"{threshold_mode!r}")
-        if threshold_mode == "relative" and threshold is None and tune_split is None:
-            raise ValueError("threshold_mode='relative' needs a threshold or a tune_split")
-        if threshold_mode in MODEL_MODES and (threshold is not None or tune_split is None):
-            raise ValueError(f"threshold_mode={threshold_mode!r} fits its rule on the "
-                             f"tune_split heatmaps: it needs a tune_split and no threshold, got "
-                             f"tune_split={tune_split!r}, threshold={threshold!r}")
+        tunes = tune_split is not None and tune_objects > 0
+        if threshold_mode == "relative" and threshold is None and not tunes:
+            raise ValueError("threshold_mode='relative' needs a threshold or tuning heatmaps "
+                             f"(a tune_split and tune_objects > 0), got tune_split="
+                             f"{tune_split!r}, tune_objects={tune_objects!r}")
+        if threshold_mode in MODEL_MODES and threshold is not None:
+            raise ValueError(f"threshold_mode={threshold_mode!r} takes its rule from a region "
+                             f"model, not a given threshold, got threshold={threshold!r}")
         if threshold_mode == "relative" and threshold is not None and not 0 < threshold <= 1:
             raise ValueError(f"a relative threshold must lie in (0, 1], got {threshold!r}")
         self.threshold_mode = threshold_mode
@@ -324,10 +338,15 @@ class PlacementTask:
         tuning = self._tuning_heatmaps(context, pipe)
         rule: RegionRule
         rules = tune_rules(tuning, mode) if tuning else {}  # (no tuning with a given threshold)
+        shipped = self._shipped_region_model(context, needed=mode in MODEL_MODES and not tuning)
+        if shipped is not None and tuning:  # beside the rules tuned here, on the same heatmaps
+            rules.update(shipped.named_rules())
         if self.threshold is not None:
             rule, source = ThresholdRule(mode, self.threshold), "given"
         elif tuning:
             rule, source = rules[mode], f"{self.tune_split} placements"
+        elif shipped is not None and mode in MODEL_MODES:
+            rule, source = shipped.rule(mode), "shipped region model"
         else:
             rule, source = ThresholdRule(mode, pipe.threshold), "pipeline"
         if mode == "absolute":
@@ -367,9 +386,33 @@ class PlacementTask:
             results["rules"] = compare_rules(rules, test)
         return results
 
+    def _shipped_region_model(self, context: EvalContext, needed: bool
+                              ) -> ShippedRegionModel | None:
+        """The shipped region model if the context's networks are the shipped ones (None
+        otherwise). If it is ``needed`` (a model rule without tuning heatmaps), other networks
+        or a model fit for other weights raise ``ValueError``; if not (it is only compared),
+        the latter is left out with a warning, so a run can make the heatmaps that refit it."""
+        if are_shipped(context.mask_model, context.clearance_model, context.symmetry_views):
+            try:
+                return load_region_model()
+            except (ValueError, FileNotFoundError) as error:
+                if needed:
+                    raise
+                log.warning("the shipped region model is not compared: %s", error)
+                return None
+        if needed:
+            raise ValueError(
+                f"threshold_mode={self.threshold_mode!r} without tuning heatmaps takes the "
+                f"shipped region model, fit for the shipped networks only, but models.mask="
+                f"{context.mask_model}, models.clearance={context.clearance_model}, "
+                f"models.symmetry_views={context.symmetry_views}: pass task.tune_objects=N "
+                f"(e.g. 6) to fit one on N {self.tune_split or 'val'} heatmaps of these networks")
+        return None
+
     def _tuning_heatmaps(self, context: EvalContext, pipe: CagePipeline) -> list[HeatmapScene]:
-        """The ``tune_split`` heatmaps that choose the rule (none with a given threshold)."""
-        if self.threshold is not None or self.tune_split is None:
+        """The ``tune_split`` heatmaps that choose the rule (none with a given threshold or
+        ``tune_objects=0``)."""
+        if self.threshold is not None or self.tune_split is None or self.tune_objects == 0:
             return []
         try:
             scenes = self._scenes(context, self.tune_split, self.tune_objects)

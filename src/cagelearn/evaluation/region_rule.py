@@ -92,6 +92,27 @@ class RegionModel:
                 "scale": self.scale.tolist(), "weights": self.weights.tolist(),
                 "bias": self.bias}
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RegionModel:
+        """The model of :meth:`to_dict`'s numbers; ``ValueError`` naming what is off (other
+        features, a vector of the wrong length, a non-finite or non-positive scale)."""
+        if data.get("features") != list(FEATURE_NAMES):
+            raise ValueError(f"a region model on features {data.get('features')!r}, not "
+                             f"{list(FEATURE_NAMES)}")
+        vectors = {}
+        for key in ("mean", "scale", "weights"):
+            vector = np.asarray(data.get(key), dtype=np.float64)
+            if vector.shape != (len(FEATURE_NAMES),) or not np.all(np.isfinite(vector)):
+                raise ValueError(f"region model {key!r} must be {len(FEATURE_NAMES)} finite "
+                                 f"numbers, got {data.get(key)!r}")
+            vectors[key] = vector
+        if np.any(vectors["scale"] <= 0):
+            raise ValueError(f"region model scales must be positive, got {data['scale']!r}")
+        bias = data.get("bias")
+        if isinstance(bias, bool) or not isinstance(bias, int | float) or not np.isfinite(bias):
+            raise ValueError(f"region model bias must be a finite number, got {bias!r}")
+        return cls(vectors["mean"], vectors["scale"], vectors["weights"], float(bias))
+
 
 def fit_logistic(x: NDArray[np.float64], y: NDArray[np.bool_], l2: float = L2,
                  ) -> tuple[NDArray[np.float64], float]:

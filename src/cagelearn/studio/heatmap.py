@@ -17,8 +17,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cagelearn.caging.grid import batch_clearance, grid_resolution
 from cagelearn.evaluation.placement import placement_grid
-from cagelearn.evaluation.region_rule import expected_iou_region, region_iou
+from cagelearn.evaluation.region_rule import (
+    expected_iou_region,
+    placement_features,
+    region_iou,
+)
 from cagelearn.geometry import Disks
 from cagelearn.planning.labelling import ThreadedLabeller
 from cagelearn.studio.formation import Formation
@@ -33,7 +38,8 @@ TRUTH_CHUNK = 64
 @dataclass
 class Heatmap:
     """One heatmap: the grid's cell centres, the valid placements' flat indices ``idx`` (row 0
-    at the top) with the networks' ``p_cage`` and Q_cl, and the labeller's truth so far."""
+    at the top) with the networks' ``p_cage`` and Q_cl, the region model's ``P(C_cage)``
+    (``region_probability``) and the labeller's truth so far."""
 
     id: int
     size: int
@@ -42,6 +48,7 @@ class Heatmap:
     idx: NDArray[np.int64]
     p_cage: NDArray[np.float64]
     q_net: NDArray[np.float64]
+    region_probability: NDArray[np.float64]
     threshold: float
     network_seconds: float
     tools: list[Disks]
@@ -52,8 +59,9 @@ class Heatmap:
 
     @property
     def region(self) -> NDArray[np.int64]:
-        """Flat indices of the predicted region (the highest expected IoU under ``p_cage``)."""
-        return self.idx[expected_iou_region(self.p_cage)]
+        """Flat indices of the predicted region: the highest expected IoU under the shipped
+        region model (``task=placement``'s default rule)."""
+        return self.idx[expected_iou_region(self.region_probability)]
 
     def summary(self) -> dict[str, Any]:
         """What the page draws first (JSON-ready)."""
@@ -102,11 +110,15 @@ def network_heatmap(resources: Resources, object_disks: Disks, formation: Format
     tools = [grid.tools[k] for k in idx]
     if tools:
         p_cage, q_net = resources.run_network(every.evaluate_batch, object_disks, tools)
+        eps_col = batch_clearance(object_disks, tools)
+        tolerance = np.full(idx.size, grid_resolution(object_disks).tolerance)
+        probability = resources.region_model.probability(
+            placement_features(p_cage, q_net, eps_col, tolerance))
     else:
-        p_cage = q_net = np.zeros(0)
+        p_cage = q_net = probability = np.zeros(0)
     seconds = time.perf_counter() - start
-    return Heatmap(heat_id, size, grid.xs, grid.ys, idx, p_cage, q_net, pipe.threshold, seconds,
-                   tools, np.argsort(-p_cage, kind="stable"))
+    return Heatmap(heat_id, size, grid.xs, grid.ys, idx, p_cage, q_net, probability,
+                   pipe.threshold, seconds, tools, np.argsort(-p_cage, kind="stable"))
 
 
 def label_truth(heat: Heatmap, labeller: ThreadedLabeller) -> None:

@@ -1,4 +1,5 @@
-"""What every session shares, loaded once: the dataset, its known cages, the networks.
+"""What every session shares, loaded once: the dataset, its known cages, the networks and
+their placement region model.
 
 The networks run on one thread of their own (:meth:`Resources.run_network`):
 :class:`~cagelearn.pipeline.CagePipeline` caches the last object's image, which two sessions'
@@ -20,6 +21,8 @@ import numpy as np
 from cagelearn.acquisition.known import known_set
 from cagelearn.data.store import DatasetStore
 from cagelearn.evaluation.acquisition import labeller_options
+from cagelearn.evaluation.region_rule import RegionModel
+from cagelearn.evaluation.shipped_region import load_region_model
 from cagelearn.planning.candidates import TransferSource
 from cagelearn.tools import ToolKind
 
@@ -75,6 +78,11 @@ class Resources:
             # and no thread team spinning against the labeller's threads
             self.run_network(torch.set_num_threads, 1)
             return pipe, pipe.with_threshold(WORST_CASE_THRESHOLD)
+
+    @cached_property
+    def region_model(self) -> RegionModel:
+        """The shipped placement region model of the shipped networks (the heatmap's region)."""
+        return load_region_model().model
 
     def warm_up(self) -> None:
         """Load the known cages and the networks now, and run the networks a few times (the

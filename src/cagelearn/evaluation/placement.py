@@ -406,7 +406,8 @@ class PlacementTask:
                 f"shipped region model, fit for the shipped networks only, but models.mask="
                 f"{context.mask_model}, models.clearance={context.clearance_model}, "
                 f"models.symmetry_views={context.symmetry_views}: pass task.tune_objects=N "
-                f"(e.g. 6) to fit one on N {self.tune_split or 'val'} heatmaps of these networks")
+                f"(e.g. 6){'' if self.tune_split else ' and task.tune_split=val'} to fit one "
+                f"on N {self.tune_split or 'val'} heatmaps of these networks")
         return None
 
     def _tuning_heatmaps(self, context: EvalContext, pipe: CagePipeline) -> list[HeatmapScene]:

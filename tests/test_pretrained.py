@@ -137,6 +137,9 @@ def test_every_eval_task_runs_on_the_shipped_networks(task: str, tmp_path) -> No
         assert results["threshold_source"] == "shipped region model"
         assert results["region_model"] == load_region_model().model.to_dict()
         assert "val/0/p_cage" not in np.load(tmp_path / results["heatmaps"]).files
+        row = results["objects"][0]  # the region states how sure it is
+        assert 0 < row["expected_iou"] <= 1
+        assert row["weak_region"] == (row["expected_iou"] < 0.4)
 
 
 def test_a_photo_query_runs_on_the_defaults(tmp_path) -> None:

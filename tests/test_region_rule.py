@@ -1,15 +1,21 @@
 """The region rules of ``task=placement`` (``threshold_mode=fitted`` / ``expected_iou``): known
 answers."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from cagelearn.evaluation.region_rule import (
+    ExpectedIoURule,
+    ThresholdRule,
     best_mean_iou_threshold,
+    expected_iou,
     expected_iou_region,
     fit_logistic,
     fit_region_model,
     placement_features,
+    region_confidence,
     region_iou,
 )
 
@@ -63,20 +69,14 @@ def test_fitted_rule_finds_a_region_that_no_p_cage_threshold_finds():
     assert np.mean(by_p) < 0.7
 
 
-def _expected_iou(probability, region):
-    """The ratio of the expected intersection and union of ``region`` with the true region."""
-    intersection = probability[region].sum()
-    return intersection / (region.sum() + probability.sum() - intersection)
-
-
 def test_expected_iou_region_is_the_best_of_all_regions():
     # brute force over every non-empty region of 10 placements: the top-k search is exact
     rng = np.random.default_rng(2)
     for _ in range(20):
         p = rng.beta(0.5, 0.5, 10)
         regions = (np.arange(1, 2**10)[:, None] >> np.arange(10)) & 1 == 1
-        best = max(_expected_iou(p, r) for r in regions)
-        assert _expected_iou(p, expected_iou_region(p)) == pytest.approx(best, rel=1e-12)
+        best = max(expected_iou(p, r) for r in regions)
+        assert expected_iou(p, expected_iou_region(p)) == pytest.approx(best, rel=1e-12)
 
 
 def test_expected_iou_region_known_answers():
@@ -90,3 +90,22 @@ def test_expected_iou_region_known_answers():
     # a heatmap without a likely cage still gets its most probable placement
     assert expected_iou_region(np.array([0.01, 0.02, 0.0])).tolist() == [False, True, False]
     assert expected_iou_region(np.zeros(0)).size == 0
+
+
+def test_a_region_states_its_expected_iou():
+    # {1, 0.5}: both placements give 1.5 / (2 + 1.5 - 1.5), the first alone 1 / (1 + 1.5 - 1)
+    p = np.array([1.0, 0.5])
+    assert expected_iou(p, np.array([True, True])) == pytest.approx(0.75)
+    assert expected_iou(p, np.array([True, False])) == pytest.approx(2 / 3)
+    assert expected_iou(np.zeros(2), np.zeros(2, dtype=bool)) == 0.0
+    # a rule on a region model states its region's; a threshold rule has no model to ask
+    rng = np.random.default_rng(3)
+    margin, eps = rng.uniform(-2, 2, 300), rng.uniform(1, 3, 300)
+    heat = SimpleNamespace(p_cage=rng.uniform(0.1, 0.9, 300), q_net=eps - margin - 0.3,
+                           eps_col=eps, tolerance=np.full(300, 0.3), in_cage=margin > 0)
+    features = placement_features(heat.p_cage, heat.q_net, heat.eps_col, heat.tolerance)
+    rule = ExpectedIoURule(fit_region_model([features], [heat.in_cage]))
+    probability = rule.model.probability(features)
+    assert region_confidence(rule, heat) == expected_iou(probability, rule.region(heat))
+    assert region_confidence(rule, heat) > 0.8  # a sharp model is sure of its region
+    assert region_confidence(ThresholdRule("absolute", 0.5), heat) is None

@@ -91,6 +91,7 @@ def test_the_heatmap_appears(page):
     page.wait_for_function("window.studio.truth && window.studio.truth.labelled > 0",
                            timeout=60_000)
     assert "predicted region" in text(page, "#heatmap-status")
+    assert "expected IoU" in text(page, "#heatmap-status")
     blue = page.evaluate("""() => { const c = document.getElementById('canvas');
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
         let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i+2] > d[i] + 30) n++;

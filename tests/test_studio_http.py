@@ -285,6 +285,8 @@ def test_the_heatmap_predicts_a_region_and_scores_it_once_labelled():
     heat = Heatmap(1, 3, np.arange(3.0), np.arange(3.0), idx, p, np.zeros(4), p, 0.5, 0.0,
                    [np.zeros((1, 3))] * 4, np.argsort(-p, kind="stable"))
     assert heat.summary()["region"] == [2, 4]
+    assert heat.summary()["expected_iou"] == pytest.approx(1.5 / 2.15, abs=1e-4)
+    assert not heat.summary()["weak"]
     heat.true_in_cage.update({2: True, 4: False, 0: False})
     assert heat.truth()["iou"] is None and not heat.truth()["done"]
     heat.true_in_cage[8] = True

@@ -50,11 +50,13 @@ from cagelearn.evaluation.context import EvalContext
 from cagelearn.evaluation.region_rule import (
     MODEL_MODES,
     THRESHOLD_MODES,
+    WEAK_EXPECTED_IOU,
     ExpectedIoURule,
     FittedRule,
     RegionRule,
     ThresholdRule,
     compare_rules,
+    region_confidence,
     region_iou,
     tune_rules,
 )
@@ -359,7 +361,8 @@ class PlacementTask:
                       {self.tune_split: tuning, self.split: test} if tuning else {self.split: test})
         rows, panels = [], []
         for heat in test:
-            result, panel = self._one_object(pipe, heat, rule.region(heat))
+            result, panel = self._one_object(pipe, heat, rule.region(heat),
+                                             region_confidence(rule, heat))
             rows.append(result)
             panels.append(panel)
         figure = placement_figure(panels)
@@ -490,10 +493,12 @@ class PlacementTask:
                             theta=theta, grid=grid)
 
     def _one_object(
-        self, pipe: CagePipeline, heat: HeatmapScene, region: NDArray[np.bool_]
+        self, pipe: CagePipeline, heat: HeatmapScene, region: NDArray[np.bool_],
+        confidence: float | None,
     ) -> tuple[dict[str, Any], dict[str, Any]]:
-        """Metrics and figure panel of one object's heatmap and its predicted ``region`` (over
-        the collision-free placements ``heat.idx``)."""
+        """Metrics and figure panel of one object's heatmap, its predicted ``region`` (over
+        the collision-free placements ``heat.idx``) and the region's expected IoU under its
+        model (``confidence``; None for a threshold rule)."""
         obj, grid, idx, p_cage, q_net = heat.scene.record.disks, heat.grid, heat.idx, \
             heat.p_cage, heat.q_net
         heatmap_s = median_seconds(
@@ -520,6 +525,8 @@ class PlacementTask:
             "true_region": int(maps.true_cage.sum()),
             "pred_region": int(maps.pred_cage.sum()),
             "iou": iou,
+            "expected_iou": confidence,
+            "weak_region": None if confidence is None else confidence < WEAK_EXPECTED_IOU,
             "auroc_p_cage": auroc,
             "max_p_cage": float(p_cage.max()) if p_cage.size else None,
             "spearman_q_cl": rho,

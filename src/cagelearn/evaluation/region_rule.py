@@ -169,6 +169,15 @@ def expected_iou_region(probability: NDArray[np.float64]) -> NDArray[np.bool_]:
     return region
 
 
+def expected_iou(probability: NDArray[np.float64], region: NDArray[np.bool_]) -> float:
+    """The expected IoU of ``region`` ``(B,)`` with the true region, given each placement's
+    ``probability`` ``(B,)`` of C_cage: ``sum_region P / (|region| + sum P - sum_region P)``,
+    the ratio that :func:`expected_iou_region` maximises (0 for an empty union)."""
+    inside = float(probability[region].sum())
+    union = float(region.sum()) + float(probability.sum()) - inside
+    return inside / union if union > 0 else 0.0
+
+
 def region_scores(p_cage: NDArray[np.float64], mode: str) -> NDArray[np.float64]:
     """What the region's threshold applies to: ``p_cage`` (``absolute``) or ``p_cage`` over its
     maximum on the heatmap (``relative``; all zero stays zero)."""
@@ -247,6 +256,19 @@ class ExpectedIoURule:
 
 
 RegionRule = ThresholdRule | FittedRule | ExpectedIoURule
+
+WEAK_EXPECTED_IOU = 0.4
+"""A region whose expected IoU under its own region model is below this is flagged weak. On the
+paper PC-band's val objects ranked 41-72 the flagged ones scored 0.46 and the others 0.67
+(docs/eval_pipeline_tasks.md)."""
+
+
+def region_confidence(rule: RegionRule, heat: PlacementScores) -> float | None:
+    """The expected IoU of ``rule``'s region on ``heat`` under the rule's own region model (the
+    rule's estimate of how well it placed; None for a threshold rule, which has no model)."""
+    if isinstance(rule, FittedRule | ExpectedIoURule):
+        return expected_iou(model_probability(rule.model, heat), rule.region(heat))
+    return None
 
 
 def tune_rule(mode: str, tuning: list[PlacementScores], model: RegionModel | None = None,

@@ -20,6 +20,8 @@ from numpy.typing import NDArray
 from cagelearn.caging.grid import batch_clearance, grid_resolution
 from cagelearn.evaluation.placement import placement_grid
 from cagelearn.evaluation.region_rule import (
+    WEAK_EXPECTED_IOU,
+    expected_iou,
     expected_iou_region,
     placement_features,
     region_iou,
@@ -64,10 +66,13 @@ class Heatmap:
         return self.idx[expected_iou_region(self.region_probability)]
 
     def summary(self) -> dict[str, Any]:
-        """What the page draws first (JSON-ready)."""
+        """What the page draws first (JSON-ready); ``expected_iou`` is the region's expected
+        IoU under the region model, ``weak`` whether it is below ``WEAK_EXPECTED_IOU``."""
+        confidence = expected_iou(self.region_probability, np.isin(self.idx, self.region))
         return {"id": self.id, "size": self.size, "xs": self.xs.tolist(), "ys": self.ys.tolist(),
                 "idx": self.idx.tolist(), "p_cage": np.round(self.p_cage, 4).tolist(),
-                "region": self.region.tolist(),
+                "region": self.region.tolist(), "expected_iou": round(confidence, 4),
+                "weak": confidence < WEAK_EXPECTED_IOU,
                 "q_cl": np.round(self.q_net, 3).tolist(), "threshold": self.threshold,
                 "network_seconds": self.network_seconds, "labelled": 0,
                 "total": int(self.idx.size)}

@@ -106,6 +106,7 @@ def test_a_region_states_its_expected_iou():
     features = placement_features(heat.p_cage, heat.q_net, heat.eps_col, heat.tolerance)
     rule = ExpectedIoURule(fit_region_model([features], [heat.in_cage]))
     probability = rule.model.probability(features)
-    assert region_confidence(rule, heat) == expected_iou(probability, rule.region(heat))
-    assert region_confidence(rule, heat) > 0.8  # a sharp model is sure of its region
-    assert region_confidence(ThresholdRule("absolute", 0.5), heat) is None
+    region = rule.region(heat)
+    assert region_confidence(rule, heat, region) == expected_iou(probability, region)
+    assert region_confidence(rule, heat, region) > 0.8  # a sharp model is sure of its region
+    assert region_confidence(ThresholdRule("absolute", 0.5), heat, region) is None

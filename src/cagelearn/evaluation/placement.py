@@ -361,8 +361,9 @@ class PlacementTask:
                       {self.tune_split: tuning, self.split: test} if tuning else {self.split: test})
         rows, panels = [], []
         for heat in test:
-            result, panel = self._one_object(pipe, heat, rule.region(heat),
-                                             region_confidence(rule, heat))
+            region = rule.region(heat)
+            result, panel = self._one_object(pipe, heat, region,
+                                             region_confidence(rule, heat, region))
             rows.append(result)
             panels.append(panel)
         figure = placement_figure(panels)

@@ -263,11 +263,12 @@ paper PC-band's val objects ranked 41-72 the flagged ones scored 0.46 and the ot
 (docs/eval_pipeline_tasks.md)."""
 
 
-def region_confidence(rule: RegionRule, heat: PlacementScores) -> float | None:
-    """The expected IoU of ``rule``'s region on ``heat`` under the rule's own region model (the
-    rule's estimate of how well it placed; None for a threshold rule, which has no model)."""
+def region_confidence(rule: RegionRule, heat: PlacementScores, region: NDArray[np.bool_],
+                      ) -> float | None:
+    """The expected IoU of ``rule``'s ``region`` on ``heat`` under the rule's own region model
+    (the rule's estimate of how well it placed; None for a threshold rule, which has none)."""
     if isinstance(rule, FittedRule | ExpectedIoURule):
-        return expected_iou(model_probability(rule.model, heat), rule.region(heat))
+        return expected_iou(model_probability(rule.model, heat), region)
     return None
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -59,16 +60,21 @@ class Heatmap:
     truth_seconds: float | None = None
     cancelled: threading.Event = field(default_factory=threading.Event)
 
+    @cached_property
+    def in_region(self) -> NDArray[np.bool_]:
+        """Which of the ``idx`` placements form the predicted region: the highest expected IoU
+        under the shipped region model (``task=placement``'s default rule)."""
+        return expected_iou_region(self.region_probability)
+
     @property
     def region(self) -> NDArray[np.int64]:
-        """Flat indices of the predicted region: the highest expected IoU under the shipped
-        region model (``task=placement``'s default rule)."""
-        return self.idx[expected_iou_region(self.region_probability)]
+        """Flat indices of the predicted region."""
+        return self.idx[self.in_region]
 
     def summary(self) -> dict[str, Any]:
         """What the page draws first (JSON-ready); ``expected_iou`` is the region's expected
         IoU under the region model, ``weak`` whether it is below ``WEAK_EXPECTED_IOU``."""
-        confidence = expected_iou(self.region_probability, np.isin(self.idx, self.region))
+        confidence = expected_iou(self.region_probability, self.in_region)
         return {"id": self.id, "size": self.size, "xs": self.xs.tolist(), "ys": self.ys.tolist(),
                 "idx": self.idx.tolist(), "p_cage": np.round(self.p_cage, 4).tolist(),
                 "region": self.region.tolist(), "expected_iou": round(confidence, 4),
@@ -86,7 +92,7 @@ class Heatmap:
         iou = None
         if done:
             true = np.array([found[int(k)] for k in self.idx], dtype=bool)
-            iou = region_iou(np.isin(self.idx, self.region), true)
+            iou = region_iou(self.in_region, true)
         return {"id": self.id, "labelled": len(found), "total": int(self.idx.size),
                 "in_cage": sorted(k for k, v in found.items() if v),
                 "done": done, "seconds": self.truth_seconds, "iou": iou}

@@ -298,9 +298,12 @@ async function heatmap() {
     const h = await post("/heatmap", { formation: formationBody(), moved: S.selected });
     if (seq !== S.moveSeq) return;
     S.heat = h; S.truth = null; draw();
-    $("heatmap-status").textContent = `networks: ${h.total} placements in ${(1000 * h.network_seconds).toFixed(0)} ms (blue: p_cage, full at the threshold ${h.threshold.toFixed(2)}; grey: collision; dashed: predicted region, ${h.region.length} placements, expected IoU ${h.expected_iou.toFixed(2)}${h.weak ? ", weak" : ""}); labeller's region (red) …`;
+    $("heatmap-status").textContent = `${heatStatus(h)}; labeller's region (red) …`;
     pollTruth(h.id, seq);
   } catch (e) { $("heatmap-status").textContent = ""; say(e.message); }
+}
+function heatStatus(h) {  // what the networks' heatmap shows, for the status line
+  return `networks: ${h.total} placements in ${(1000 * h.network_seconds).toFixed(0)} ms (blue: p_cage, full at the threshold ${h.threshold.toFixed(2)}; grey: collision; dashed: predicted region, ${h.region.length} placements, expected IoU ${h.expected_iou.toFixed(2)}${h.weak ? ", weak" : ""})`;
 }
 async function pollTruth(id, seq) {
   if (seq !== S.moveSeq || !S.heat || S.heat.id !== id) return;
@@ -308,7 +311,7 @@ async function pollTruth(id, seq) {
   try { t = await api(`/heatmap/${id}/truth`); } catch (e) { return; }
   if (seq !== S.moveSeq) return;
   S.truth = t; draw();
-  $("heatmap-status").textContent = `networks: ${S.heat.total} placements in ${(1000 * S.heat.network_seconds).toFixed(0)} ms (blue: p_cage, full at ${S.heat.threshold.toFixed(2)}; grey: collision; dashed: predicted region, ${S.heat.region.length} placements, expected IoU ${S.heat.expected_iou.toFixed(2)}${S.heat.weak ? ", weak" : ""}) · labeller (red outline): ${t.labelled}/${t.total} placements` + (t.done ? `, ${t.in_cage.length} in C_cage, ${t.seconds.toFixed(1)} s` + (t.iou === null ? "" : `; predicted region's IoU ${t.iou.toFixed(2)}`) : " …");
+  $("heatmap-status").textContent = `${heatStatus(S.heat)} · labeller (red outline): ${t.labelled}/${t.total} placements` + (t.done ? `, ${t.in_cage.length} in C_cage, ${t.seconds.toFixed(1)} s` + (t.iou === null ? "" : `; predicted region's IoU ${t.iou.toFixed(2)}`) : " …");
   if (!t.done) setTimeout(() => pollTruth(id, seq), 300);
 }
 

@@ -77,7 +77,7 @@ def test_a_relative_threshold_without_tuning_heatmaps_is_refused(tmp_path):
 
 def test_placement_heatmaps(tmp_path, tiny_checkpoints):
     r = run_eval("placement", tmp_path, tiny_checkpoints, "task.grid=16", "task.n_objects=1",
-                 "task.repeats=1", "task.tune_objects=1")
+                 "task.repeats=1", "task.tune_objects=1", "task.verify_budget=40")
     assert r["placements_per_heatmap"] == 256 and len(r["objects"]) == 1
     row = r["objects"][0]
     assert 0 < row["valid_placements"] < 256
@@ -99,6 +99,15 @@ def test_placement_heatmaps(tmp_path, tiny_checkpoints):
         assert np.all(margin[caged] > tolerance[caged])
         assert np.all(margin[~caged] <= tolerance[~caged])
         assert any(name.startswith("val/") for name in kept.files)
+        # the verified region: real labels, within the budget, no false positives
+        assert r["verify_budget"] == 40 and 1 <= row["verify_labels"] <= 40
+        assert row["verify_s"] > 0 and r["median_verify_s"] == row["verify_s"]
+        if row["verified_region"]:
+            assert row["verified_iou"] == pytest.approx(
+                row["verified_region"] / row["true_region"])  # a subset of the true region
+            best = int(np.flatnonzero(idx == row["best_verified_placement"])[0])
+            assert caged[best]
+            assert row["best_verified_q_cl"] == kept["test/0/q_cl"][best]
 
 
 def test_placement_heatmaps_with_a_relative_threshold(tmp_path, tiny_checkpoints):

@@ -13,5 +13,7 @@ threshold_mode: expected_iou  # a logistic model of C_cage on p_cage, eps_col an
                               # or fit on the tuning heatmaps): expected_iou: per heatmap the region of
                               # the highest expected IoU under it; fitted: its probability >= the best
                               # val threshold; absolute: p_cage >= threshold; relative: >= threshold x heatmap max
+verify_budget: 256  # exact labels per heatmap that verify the predicted region (cagelearn.evaluation.
+                    # verified_region: certified placements, no false positives); 0: none
 repeats: 3        # timed runs per heatmap (median)
 split: test       # where the objects come from

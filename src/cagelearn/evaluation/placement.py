@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import io
 import logging
+import time
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -56,6 +57,7 @@ from cagelearn.evaluation.region_rule import (
     RegionRule,
     ThresholdRule,
     compare_rules,
+    model_probability,
     region_confidence,
     region_iou,
     tune_rules,
@@ -67,6 +69,7 @@ from cagelearn.evaluation.shipped_region import (
     load_region_model,
 )
 from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD, median_seconds
+from cagelearn.evaluation.verified_region import Labeller, verify_region
 from cagelearn.geometry import WORKSPACE_HALF, Disks, signed_distance
 from cagelearn.pipeline import CagePipeline
 from cagelearn.plotting.io import save_figure
@@ -79,6 +82,7 @@ FIGURE_FILE = "placement.png"
 HEATMAPS_FILE = "heatmaps.npz"
 CAGE_RGB = (0.42, 0.68, 0.84)  # C_cage cells of the mask panels (light blue)
 COLLISION_RGB = (0.62, 0.62, 0.62)
+LABELLED_RGB = (1.0, 0.93, 0.7)  # placements the verification labelled outside C_cage
 OBJECT_DRAW_COLOUR = "#222222"
 LABEL_CHUNK = 512  # ground-truth labels per progress step
 MAX_BASE_TRIES = 20  # C_cage rows tried for a base configuration whose moved tool matters
@@ -272,12 +276,16 @@ class PlacementTask:
             the tuned threshold (both take no threshold); ``absolute`` (the region is ``p_cage
             >= threshold``) or ``relative`` (``p_cage >= threshold * max p_cage`` on the
             heatmap; needs a given threshold in (0, 1] or tuning heatmaps).
+        verify_budget: exact grid labels spent per heatmap to verify the predicted region
+            (:mod:`cagelearn.evaluation.verified_region`: the certified placements, most
+            probable first, grown over their grid neighbours); 0: no verification.
     """
 
     def __init__(
         self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float | None = None,
         repeats: int = 3, split: str = "test", tune_split: str | None = "val",
         tune_objects: int = 0, threshold_mode: str = "expected_iou", skip_objects: int = 0,
+        verify_budget: int = 0,
     ) -> None:
         if not isinstance(n_objects, int) or n_objects < 1:
             raise ValueError(f"n_objects must be a positive int, got {n_objects!r}")
@@ -307,6 +315,10 @@ class PlacementTask:
         if threshold_mode == "relative" and threshold is not None and not 0 < threshold <= 1:
             raise ValueError(f"a relative threshold must lie in (0, 1], got {threshold!r}")
         self.threshold_mode = threshold_mode
+        if isinstance(verify_budget, bool) or not isinstance(verify_budget, int) \
+                or verify_budget < 0:
+            raise ValueError(f"verify_budget must be an int >= 0, got {verify_budget!r}")
+        self.verify_budget = verify_budget
 
     def _partial(self, scene: ObjectScenes) -> NDArray[np.bool_]:
         """Rows of ``scene`` that are partial cages (C_cage, Q_cl > 0) of ``n_tools`` tools."""
@@ -364,6 +376,9 @@ class PlacementTask:
             region = rule.region(heat)
             result, panel = self._one_object(pipe, heat, region,
                                              region_confidence(rule, heat, region))
+            if self.verify_budget:
+                verified, panel["verified"] = self._verified(heat, rule, region)
+                result |= verified
             rows.append(result)
             panels.append(panel)
         figure = placement_figure(panels)
@@ -384,6 +399,14 @@ class PlacementTask:
             "threshold_mode": mode,
             "threshold_source": source,
         }
+        if self.verify_budget:
+            verified = [r["verified_iou"] for r in rows if r["verified_iou"] is not None]
+            results |= {
+                "verify_budget": self.verify_budget,
+                "mean_verified_iou": float(np.mean(verified)) if verified else None,
+                "median_verify_s": float(np.median([r["verify_s"] for r in rows])),
+                "median_verify_labels": float(np.median([r["verify_labels"] for r in rows])),
+            }
         if isinstance(rule, FittedRule | ExpectedIoURule):
             results["region_model"] = rule.model.to_dict()
         if rules:
@@ -493,6 +516,37 @@ class PlacementTask:
                             scene=scene, row=row, moved=moved, fixed=fixed, kind=kind,
                             theta=theta, grid=grid)
 
+    def _verified(self, heat: HeatmapScene, rule: RegionRule, region: NDArray[np.bool_]
+                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """The region verified by exact labels within ``verify_budget`` (placements ordered
+        by the rule's region model, or by ``p_cage`` for a threshold rule): its metrics and
+        its figure panel (the certified and the labelled maps, the best placement)."""
+        probability = (model_probability(rule.model, heat)
+                       if isinstance(rule, FittedRule | ExpectedIoURule) else heat.p_cage)
+        label = placement_labeller(heat.scene.record.disks, [heat.grid.tools[k]
+                                                              for k in heat.idx])
+        start = time.perf_counter()
+        result = verify_region(probability, region, heat.idx, self.grid, label,
+                               self.verify_budget)
+        seconds = time.perf_counter() - start
+        best = result.best
+        shape = heat.grid.valid.shape
+        iou = region_iou(result.certified, heat.in_cage)
+        panel = {"certified": _scatter(heat.idx, result.certified, shape, False),
+                 "labelled": _scatter(heat.idx, result.labelled, shape, False),
+                 "best": None if best is None else _cell_centre(heat.grid, int(heat.idx[best])),
+                 "iou": iou, "labels": result.n_labels}
+        return {
+            "verified_region": int(result.certified.sum()),
+            "verified_iou": iou,
+            "verify_labels": result.n_labels,
+            "verify_closed": result.closed,
+            "verify_exhausted": result.exhausted,
+            "verify_s": seconds,
+            "best_verified_q_cl": None if best is None else float(result.q_cl[best]),
+            "best_verified_placement": None if best is None else int(heat.idx[best]),
+        }, panel
+
     def _one_object(
         self, pipe: CagePipeline, heat: HeatmapScene, region: NDArray[np.bool_],
         confidence: float | None,
@@ -541,11 +595,27 @@ class PlacementTask:
         return result, panel
 
 
+def placement_labeller(object_disks: Disks, tools: list[Disks]) -> Labeller:
+    """The grid labeller on placements: positions into ``tools`` (each placement's tool
+    disks ``(M, 3)``) to their ``(in_cage, q_cl)``."""
+    def label(positions: NDArray[np.int64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        labels = label_batch(object_disks, [tools[k] for k in positions])
+        return (np.array([lab.in_cage for lab in labels], dtype=bool),
+                np.array([lab.q_cl for lab in labels]))
+    return label
+
+
 def _scatter(idx: NDArray, values: NDArray, shape: tuple[int, int], fill: Any) -> NDArray:
     """``values`` at the flat indices ``idx`` of an array of ``shape``, ``fill`` elsewhere."""
     out = np.full(shape[0] * shape[1], fill, dtype=np.asarray(values).dtype)
     out[idx] = values
     return out.reshape(shape)
+
+
+def _cell_centre(grid: PlacementGrid, flat: int) -> tuple[float, float]:
+    """Workspace position (x, y) of the grid cell at flat index ``flat``."""
+    row, col = divmod(flat, grid.xs.size)
+    return float(grid.xs[col]), float(grid.ys[row])
 
 
 def _extent(grid: PlacementGrid) -> tuple[float, float, float, float]:
@@ -572,6 +642,15 @@ def _q_rgb(q: NDArray[np.float64], region: NDArray[np.bool_], valid: NDArray[np.
     return rgb
 
 
+def _verified_rgb(verified: dict[str, Any], valid: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """The certified placements in C_cage's colour, the others the labeller saw pale yellow."""
+    rgb = np.ones((*valid.shape, 3))
+    rgb[verified["labelled"]] = LABELLED_RGB
+    rgb[verified["certified"]] = CAGE_RGB
+    rgb[~valid] = COLLISION_RGB
+    return rgb
+
+
 def _draw_panel(ax: Axes, image: NDArray, panel: dict[str, Any], title: str) -> None:
     ax.imshow(image, extent=panel["extent"], interpolation="nearest")
     draw_disks(ax, panel["object"], OBJECT_DRAW_COLOUR, alpha=0.8)
@@ -586,8 +665,11 @@ def _draw_panel(ax: Axes, image: NDArray, panel: dict[str, Any], title: str) -> 
 
 
 def placement_figure(panels: list[dict[str, Any]]) -> plt.Figure:
-    """One row per object: predicted mask, predicted Q_cl, true mask, true Q_cl (Fig. 15)."""
-    fig, axes = plt.subplots(len(panels), 4, figsize=(8, 2.1 * len(panels)), squeeze=False)
+    """One row per object: predicted mask, predicted Q_cl, true mask, true Q_cl (Fig. 15),
+    and where the panels carry one the verified region (its best placement a red star)."""
+    columns = 5 if any("verified" in panel for panel in panels) else 4
+    fig, axes = plt.subplots(len(panels), columns, figsize=(2 * columns, 2.1 * len(panels)),
+                             squeeze=False)
     for ax_row, panel in zip(axes, panels, strict=True):
         m = panel["maps"]
         in_true = m.true_q[m.true_cage]
@@ -601,4 +683,11 @@ def placement_figure(panels: list[dict[str, Any]]) -> plt.Figure:
         _draw_panel(ax_row[2], _mask_rgb(m.true_cage, m.valid), panel, "true C_cage (grid)")
         _draw_panel(ax_row[3], _q_rgb(m.true_q, m.true_cage, m.valid, vmin, vmax), panel,
                     f"true Q_cl ({vmin:.2f} dark to {vmax:.2f} yellow)")
+        if "verified" in panel:
+            v = panel["verified"]
+            v_iou = "n/a" if v["iou"] is None else f"{v['iou']:.2f}"
+            _draw_panel(ax_row[4], _verified_rgb(v, m.valid), panel,
+                        f"verified C_cage (IoU {v_iou}, {v['labels']} labels)")
+            if v["best"] is not None:
+                ax_row[4].plot(*v["best"], marker="*", color="red", markersize=6)
     return fig

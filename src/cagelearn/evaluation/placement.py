@@ -536,7 +536,7 @@ class PlacementTask:
                  "labelled": _scatter(heat.idx, result.labelled, shape, False),
                  "best": None if best is None else _cell_centre(heat.grid, int(heat.idx[best])),
                  "iou": iou, "labels": result.n_labels}
-        return {
+        metrics = {
             "verified_region": int(result.certified.sum()),
             "verified_iou": iou,
             "verify_labels": result.n_labels,
@@ -545,7 +545,9 @@ class PlacementTask:
             "verify_s": seconds,
             "best_verified_q_cl": None if best is None else float(result.q_cl[best]),
             "best_verified_placement": None if best is None else int(heat.idx[best]),
-        }, panel
+        }
+        log.info("%s verified: %s", heat.scene.record.id, metrics)
+        return metrics, panel
 
     def _one_object(
         self, pipe: CagePipeline, heat: HeatmapScene, region: NDArray[np.bool_],

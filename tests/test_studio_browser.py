@@ -92,6 +92,11 @@ def test_the_heatmap_appears(page):
                            timeout=60_000)
     assert "predicted region" in text(page, "#heatmap-status")
     assert "expected IoU" in text(page, "#heatmap-status")
+    page.wait_for_function("window.studio.truth && window.studio.truth.verified",
+                           timeout=60_000)  # the verified region comes before the rest
+    truth = page.evaluate("window.studio.truth")
+    assert set(truth["verified"]["certified"]) <= set(truth["in_cage"])
+    assert "verified region" in text(page, "#heatmap-status")
     blue = page.evaluate("""() => { const c = document.getElementById('canvas');
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
         let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i+2] > d[i] + 30) n++;

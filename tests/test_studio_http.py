@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from cagelearn.caging.labels import CageLabel
 from cagelearn.evaluation.proposals import write_plan
 from cagelearn.planning import PlanBudget, plan_cages
 from cagelearn.planning.inputs import read_query
@@ -19,7 +20,7 @@ from cagelearn.planning.schema import validate_proposals
 from cagelearn.studio import __main__ as studio_main
 from cagelearn.studio.app import create_app
 from cagelearn.studio.config import StudioConfig
-from cagelearn.studio.heatmap import Heatmap
+from cagelearn.studio.heatmap import Heatmap, label_truth
 from cagelearn.studio.resources import Resources
 
 LIMIT = 200_000
@@ -293,3 +294,43 @@ def test_the_heatmap_predicts_a_region_and_scores_it_once_labelled():
     truth = heat.truth()
     assert truth["done"] and truth["in_cage"] == [2, 8]
     assert truth["iou"] == pytest.approx(1 / 3)  # {2, 4} against {2, 8}
+
+
+class _BlobLabeller:
+    """A labeller with a known answer: a tool set ``[[k, 0, 1]]`` is in C_cage iff ``k`` is in
+    ``cage`` (Q_cl ``k / 100``); it records what it was asked, in order."""
+
+    def __init__(self, cage: set[int]) -> None:
+        self.cage, self.asked = cage, []
+
+    def labels(self, tools):
+        out = []
+        for t in tools:
+            k = int(t[0, 0])
+            self.asked.append(k)
+            out.append(CageLabel(q_cl=k / 100, eps_col=1.0, in_cage=k in self.cage,
+                                 complete_cage=False, collision=False, method="grid",
+                                 tolerance=0.0))
+        return out
+
+
+def test_the_heatmap_truth_certifies_the_verified_region_first_then_labels_the_rest():
+    # a 6 x 6 grid, all collision-free; true C_cage: the blob {7, 8, 13, 14} and the far cell 35;
+    # the region model rates cell 14 highest, the blob's cell 7 lowest of all
+    size, idx = 6, np.arange(36)
+    p = np.full(36, 0.02)
+    p[[14, 13, 8]] = [0.9, 0.5, 0.4]
+    p[7] = 0.001
+    heat = Heatmap(1, size, np.arange(6.0), np.arange(6.0), idx, p, np.zeros(36), p, 0.5, 0.0,
+                   [np.array([[k, 0.0, 1.0]]) for k in idx], np.argsort(-p, kind="stable"))
+    labeller = _BlobLabeller({7, 8, 13, 14, 35})
+    label_truth(heat, labeller)
+    v = heat.truth()["verified"]
+    assert sorted(v["certified"]) == [7, 8, 13, 14] and v["closed"]  # the whole blob, grown
+    assert v["best"] == 7 and v["best_q_cl"] == pytest.approx(0.07)
+    near = {k for c in (7, 8, 13, 14) for k in range(36)
+            if max(abs(k // 6 - c // 6), abs(k % 6 - c % 6)) <= 1}
+    assert set(labeller.asked[: v["labels"]]) == near  # the blob and its ring, nothing else
+    truth = heat.truth()
+    assert truth["done"] and truth["in_cage"] == [7, 8, 13, 14, 35]
+    assert sorted(labeller.asked) == list(range(36))  # then every other placement, once

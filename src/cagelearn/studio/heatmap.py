@@ -3,8 +3,11 @@
 One tool of the formation is moved over a ``size x size`` grid of placements
 (:func:`cagelearn.evaluation.placement.placement_grid`: kind and angle kept, collisions left
 out); the networks score every collision-free placement at once, and the grid labeller's
-truth is then computed in the background, the placements the networks rate highest first, so
-the page can outline the true region where it is known.
+truth is then computed in the background so the page can outline the true region where it is
+known: first the verified region (:func:`cagelearn.evaluation.verified_region.verify_region`,
+grown from the predicted region over the neighbours of certified placements, so the true region
+near the prediction is certified in a few hundred labels), then every other placement, the
+highest ``p_cage`` first.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from cagelearn.evaluation.region_rule import (
     placement_features,
     region_iou,
 )
+from cagelearn.evaluation.verified_region import verify_region
 from cagelearn.geometry import Disks
 from cagelearn.planning.labelling import ThreadedLabeller
 from cagelearn.studio.formation import Formation
@@ -42,7 +46,8 @@ TRUTH_CHUNK = 64
 class Heatmap:
     """One heatmap: the grid's cell centres, the valid placements' flat indices ``idx`` (row 0
     at the top) with the networks' ``p_cage`` and Q_cl, the region model's ``P(C_cage)``
-    (``region_probability``) and the labeller's truth so far."""
+    (``region_probability``) and the labeller's truth so far, with the verified region once
+    it is known (:func:`label_truth`)."""
 
     id: int
     size: int
@@ -57,6 +62,7 @@ class Heatmap:
     tools: list[Disks]
     truth_order: NDArray[np.int64]
     true_in_cage: dict[int, bool] = field(default_factory=dict)
+    verified: dict[str, Any] | None = None
     truth_seconds: float | None = None
     cancelled: threading.Event = field(default_factory=threading.Event)
 
@@ -84,9 +90,11 @@ class Heatmap:
                 "total": int(self.idx.size)}
 
     def truth(self) -> dict[str, Any]:
-        """The labeller's verdicts so far: flat indices in C_cage, how many are labelled, and
-        once all are, the predicted region's IoU with the true one (None before, or where both
-        are empty)."""
+        """The labeller's verdicts so far: flat indices in C_cage, how many are labelled, the
+        verified region once it is known (``verified``: its certified flat indices, labels
+        spent, whether it is closed, seconds, the best placement and its exact Q_cl; None
+        before), and once all are labelled, the predicted region's IoU with the true one (None
+        before, or where both are empty)."""
         found = dict(self.true_in_cage)
         done = len(found) == self.idx.size
         iou = None
@@ -95,7 +103,8 @@ class Heatmap:
             iou = region_iou(self.in_region, true)
         return {"id": self.id, "labelled": len(found), "total": int(self.idx.size),
                 "in_cage": sorted(k for k, v in found.items() if v),
-                "done": done, "seconds": self.truth_seconds, "iou": iou}
+                "done": done, "seconds": self.truth_seconds, "iou": iou,
+                "verified": self.verified}
 
 
 def network_heatmap(resources: Resources, object_disks: Disks, formation: Formation,
@@ -132,15 +141,38 @@ def network_heatmap(resources: Resources, object_disks: Disks, formation: Format
                    pipe.threshold, seconds, tools, np.argsort(-p_cage, kind="stable"))
 
 
+class _Superseded(Exception):
+    """The heatmap was replaced while its truth was being labelled."""
+
+
 def label_truth(heat: Heatmap, labeller: ThreadedLabeller) -> None:
-    """Label ``heat``'s placements, the highest ``p_cage`` first, until done or cancelled."""
+    """Label ``heat``'s placements until done or cancelled: first its verified region (the
+    predicted region, most probable under the region model first, grown over the collision-free
+    neighbours of every certified placement until it is closed; ``heat.verified``), then the
+    rest, the highest ``p_cage`` first."""
     start = time.perf_counter()
-    order = heat.truth_order
-    for begin in range(0, order.size, TRUTH_CHUNK):
+
+    def label(positions: NDArray[np.int64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         if heat.cancelled.is_set():
-            return
-        part = order[begin : begin + TRUTH_CHUNK]
-        labels = labeller.labels([heat.tools[int(i)] for i in part])
-        for i, lab in zip(part, labels, strict=True):
+            raise _Superseded
+        labels = labeller.labels([heat.tools[int(i)] for i in positions])
+        for i, lab in zip(positions, labels, strict=True):
             heat.true_in_cage[int(heat.idx[int(i)])] = bool(lab.in_cage)
+        return (np.array([lab.in_cage for lab in labels], dtype=bool),
+                np.array([lab.q_cl for lab in labels], dtype=np.float64))
+
+    try:
+        region = verify_region(heat.region_probability, heat.in_region, heat.idx, heat.size,
+                               label, int(heat.idx.size))
+        best = region.best
+        heat.verified = {
+            "certified": heat.idx[region.certified].tolist(), "labels": region.n_labels,
+            "closed": region.closed, "seconds": time.perf_counter() - start,
+            "best": None if best is None else int(heat.idx[best]),
+            "best_q_cl": None if best is None else float(region.q_cl[best])}
+        rest = heat.truth_order[~region.labelled[heat.truth_order]]
+        for begin in range(0, rest.size, TRUTH_CHUNK):
+            label(rest[begin : begin + TRUTH_CHUNK])
+    except _Superseded:
+        return
     heat.truth_seconds = time.perf_counter() - start

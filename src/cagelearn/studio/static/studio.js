@@ -78,6 +78,19 @@ function drawHeat() {
   outline(new Set(h.region), n, x0, y0, px, "#000", [4, 3]);  // the predicted region, dashed
   if (S.truth && S.truth.in_cage.length)  // the labeller's region, outlined where known
     outline(new Set(S.truth.in_cage), n, x0, y0, px, "#d00", []);
+  const best = S.truth && S.truth.verified && S.truth.verified.best;
+  if (best !== null && best !== undefined) {  // the verified best placement: a red star
+    const [sx, sy] = toCanvas(h.xs[best % n], h.ys[Math.floor(best / n)]);
+    star(sx, sy, Math.max(6, px), "#d00");
+  }
+}
+function star(x, y, r, fill) {  // a five-pointed star of outer radius r (canvas pixels)
+  ctx.beginPath();
+  for (let i = 0; i < 10; i++) {
+    const a = -Math.PI / 2 + i * Math.PI / 5, q = i % 2 ? r * 0.45 : r;
+    ctx.lineTo(x + q * Math.cos(a), y + q * Math.sin(a));
+  }
+  ctx.closePath(); ctx.fillStyle = fill; ctx.fill(); ctx.strokeStyle = "#fff"; ctx.lineWidth = 1; ctx.stroke();
 }
 function outline(inside, n, x0, y0, px, colour, dash) {  // the border of a set of grid cells
   ctx.strokeStyle = colour; ctx.lineWidth = 2; ctx.setLineDash(dash); ctx.beginPath();
@@ -305,13 +318,18 @@ async function heatmap() {
 function heatStatus(h) {  // what the networks' heatmap shows, for the status line
   return `networks: ${h.total} placements in ${(1000 * h.network_seconds).toFixed(0)} ms (blue: p_cage, full at the threshold ${h.threshold.toFixed(2)}; grey: collision; dashed: predicted region, ${h.region.length} placements, expected IoU ${h.expected_iou.toFixed(2)}${h.weak ? ", weak" : ""})`;
 }
+function verifiedStatus(v) {  // the verified region, certified by the labeller (none yet: "")
+  if (!v) return "verifying the predicted region … · ";
+  const best = v.best === null ? "no placement in C_cage" : `best placement (red star) Q_cl ${v.best_q_cl.toFixed(2)}`;
+  return `verified region: ${v.certified.length} placements certified in ${v.labels} labels, ${v.seconds.toFixed(1)} s (${v.closed ? "closed" : "open"}); ${best} · `;
+}
 async function pollTruth(id, seq) {
   if (seq !== S.moveSeq || !S.heat || S.heat.id !== id) return;
   let t;
   try { t = await api(`/heatmap/${id}/truth`); } catch (e) { return; }
   if (seq !== S.moveSeq) return;
   S.truth = t; draw();
-  $("heatmap-status").textContent = `${heatStatus(S.heat)} · labeller (red outline): ${t.labelled}/${t.total} placements` + (t.done ? `, ${t.in_cage.length} in C_cage, ${t.seconds.toFixed(1)} s` + (t.iou === null ? "" : `; predicted region's IoU ${t.iou.toFixed(2)}`) : " …");
+  $("heatmap-status").textContent = `${heatStatus(S.heat)} · ${verifiedStatus(t.verified)}labeller (red outline): ${t.labelled}/${t.total} placements` + (t.done ? `, ${t.in_cage.length} in C_cage, ${t.seconds.toFixed(1)} s` + (t.iou === null ? "" : `; predicted region's IoU ${t.iou.toFixed(2)}`) : " …");
   if (!t.done) setTimeout(() => pollTruth(id, seq), 300);
 }
 

@@ -108,6 +108,10 @@ def test_placement_heatmaps(tmp_path, tiny_checkpoints):
             best = int(np.flatnonzero(idx == row["best_verified_placement"])[0])
             assert caged[best]
             assert row["best_verified_q_cl"] == kept["test/0/q_cl"][best]
+            assert 0 <= row["best_verified_robust"] <= 1  # under the planner's 8 poses
+            assert r["mean_best_verified_robust"] == row["best_verified_robust"]
+        else:
+            assert row["best_verified_robust"] is None and r["mean_best_verified_robust"] is None
 
 
 def test_placement_heatmaps_with_a_relative_threshold(tmp_path, tiny_checkpoints):

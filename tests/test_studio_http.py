@@ -297,37 +297,46 @@ def test_the_heatmap_predicts_a_region_and_scores_it_once_labelled():
 
 
 class _BlobLabeller:
-    """A labeller with a known answer: a tool set ``[[k, 0, 1]]`` is in C_cage iff ``k`` is in
-    ``cage`` (Q_cl ``k / 100``); it records what it was asked, in order."""
+    """A labeller with a known answer: the tool set ``[[x, y, 1 + k / 100]]`` (placement ``k``
+    at ``x = y = 0``, moved elsewhere by a perturbed object pose) is in C_cage iff ``k`` is in
+    ``cage``, except that placement ``fragile`` holds only where it was placed (Q_cl
+    ``k / 100``); it records the placements it labelled where they were placed, in order."""
 
-    def __init__(self, cage: set[int]) -> None:
-        self.cage, self.asked = cage, []
+    def __init__(self, cage: set[int], fragile: int) -> None:
+        self.cage, self.fragile, self.asked, self.perturbed = cage, fragile, [], 0
 
     def labels(self, tools):
         out = []
         for t in tools:
-            k = int(t[0, 0])
-            self.asked.append(k)
-            out.append(CageLabel(q_cl=k / 100, eps_col=1.0, in_cage=k in self.cage,
-                                 complete_cage=False, collision=False, method="grid",
-                                 tolerance=0.0))
+            k, placed = round((t[0, 2] - 1) * 100), not t[0, :2].any()
+            if placed:
+                self.asked.append(k)
+            else:
+                self.perturbed += 1
+            caged = k in self.cage and (placed or k != self.fragile)
+            out.append(CageLabel(q_cl=k / 100, eps_col=1.0, in_cage=caged, complete_cage=False,
+                                 collision=False, method="grid", tolerance=0.0))
         return out
 
 
 def test_the_heatmap_truth_certifies_the_verified_region_first_then_labels_the_rest():
     # a 6 x 6 grid, all collision-free; true C_cage: the blob {7, 8, 13, 14} and the far cell 35;
-    # the region model rates cell 14 highest, the blob's cell 7 lowest of all
+    # the region model rates cell 14 highest, the blob's cell 7 lowest of all; 7 is the
+    # tightest cage but holds under no perturbed pose, so the best is 8
     size, idx = 6, np.arange(36)
     p = np.full(36, 0.02)
     p[[14, 13, 8]] = [0.9, 0.5, 0.4]
     p[7] = 0.001
     heat = Heatmap(1, size, np.arange(6.0), np.arange(6.0), idx, p, np.zeros(36), p, 0.5, 0.0,
-                   [np.array([[k, 0.0, 1.0]]) for k in idx], np.argsort(-p, kind="stable"))
-    labeller = _BlobLabeller({7, 8, 13, 14, 35})
-    label_truth(heat, labeller)
+                   [np.array([[0.0, 0.0, 1 + k / 100]]) for k in idx],
+                   np.argsort(-p, kind="stable"))
+    labeller = _BlobLabeller({7, 8, 13, 14, 35}, fragile=7)
+    label_truth(heat, labeller, np.array([[3.0, 3.0, 1.0]]))
     v = heat.truth()["verified"]
     assert sorted(v["certified"]) == [7, 8, 13, 14] and v["closed"]  # the whole blob, grown
-    assert v["best"] == 7 and v["best_q_cl"] == pytest.approx(0.07)
+    assert v["best"] == 8 and v["best_q_cl"] == pytest.approx(0.08)
+    assert v["best_robustness"]["n_in_cage"] == v["best_robustness"]["n_poses"] == 8
+    assert labeller.perturbed == 4 * 8  # the 4 tightest certified placements, 8 poses each
     near = {k for c in (7, 8, 13, 14) for k in range(36)
             if max(abs(k // 6 - c // 6), abs(k % 6 - c % 6)) <= 1}
     assert set(labeller.asked[: v["labels"]]) == near  # the blob and its ring, nothing else

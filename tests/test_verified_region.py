@@ -5,7 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cagelearn.evaluation.verified_region import grid_neighbours, verify_region
+from cagelearn.evaluation.verified_region import grid_neighbours, robust_best, verify_region
+from cagelearn.planning.result import Robustness
 
 SIZE = 10
 
@@ -48,7 +49,6 @@ def test_one_seed_inside_a_blob_certifies_all_of_it_and_closes_it():
     assert np.array_equal(v.certified, true) and v.closed and not v.exhausted
     assert v.n_labels == 25  # the 3 x 3 blob and its ring of 16, nothing else
     assert max(calls) <= 8
-    assert v.best == int(np.argmin(np.where(true, q, np.inf)))  # the lowest Q_cl
     assert np.all(np.isnan(v.q_cl[~v.labelled]))
 
 
@@ -68,7 +68,8 @@ def test_the_budget_bounds_the_labels_and_an_open_region_says_so():
     assert v.n_labels == 5 and not v.closed and v.exhausted
     assert not np.any(v.certified & ~true)
     empty = verify_region(true.astype(float), predicted, idx, SIZE, oracle(true, q, []), 0)
-    assert empty.n_labels == 0 and empty.best is None and empty.closed
+    assert empty.n_labels == 0 and empty.closed
+    assert robust_best(empty, lambda positions: []) is None
 
 
 @settings(max_examples=40, deadline=None)
@@ -82,6 +83,31 @@ def test_no_false_positives_whatever_the_prediction(blobs, seed, budget):
     v = verify_region(probability, predicted, idx, SIZE, oracle(true, q, []), budget)
     assert not np.any(v.certified & ~true)
     assert v.n_labels <= budget and np.array_equal(v.certified, v.labelled & true)
+
+
+def figure(n_in_cage: int, worst: float | None) -> Robustness:
+    return Robustness(n_poses=8, n_in_cage=n_in_cage, n_collision=0,
+                      fraction_in_cage=n_in_cage / 8, worst_q_cl=worst, max_shift=1.0,
+                      max_turn_deg=5.0)
+
+
+def test_the_best_placement_is_the_most_robust_of_the_tightest():
+    idx, true, q = scene([(5, 5)])
+    v = verify_region(true.astype(float), true, idx, SIZE, oracle(true, q, []), 100)
+    tightest = np.flatnonzero(v.certified)[np.argsort(q[v.certified], kind="stable")]
+    asked = []
+
+    def measure(positions):  # the tightest holds under 5 of 8 poses, the next two under all
+        asked.append(list(positions))
+        return [figure(5, 1.0), figure(8, 2.0), figure(8, 1.5), figure(3, 1.0)][:len(positions)]
+
+    best, rob = robust_best(v, measure, candidates=4)
+    assert asked == [list(tightest[:4])]  # only the 4 tightest are measured
+    assert best == tightest[2] and rob.n_in_cage == 8 and rob.worst_q_cl == 1.5
+    best, _ = robust_best(v, measure, candidates=1)
+    assert best == tightest[0]  # alone, the tightest is the best however weak
+    with pytest.raises(ValueError, match="candidates must be an int >= 1, got 0"):
+        robust_best(v, measure, candidates=0)
 
 
 def test_bad_arguments_are_named():

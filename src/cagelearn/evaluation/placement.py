@@ -69,9 +69,17 @@ from cagelearn.evaluation.shipped_region import (
     load_region_model,
 )
 from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD, median_seconds
-from cagelearn.evaluation.verified_region import Labeller, verify_region
+from cagelearn.evaluation.verified_region import (
+    Labeller,
+    RobustnessOf,
+    robust_best,
+    verify_region,
+)
 from cagelearn.geometry import WORKSPACE_HALF, Disks, signed_distance
 from cagelearn.pipeline import CagePipeline
+from cagelearn.planning.labelling import ThreadedLabeller
+from cagelearn.planning.result import Robustness
+from cagelearn.planning.robustness import planner_robustness
 from cagelearn.plotting.io import save_figure
 from cagelearn.plotting.scene import TOOL_COLOUR, draw_disks
 from cagelearn.tools import ToolKind, tool_disks_per_tool
@@ -377,7 +385,7 @@ class PlacementTask:
             result, panel = self._one_object(pipe, heat, region,
                                              region_confidence(rule, heat, region))
             if self.verify_budget:
-                verified, panel["verified"] = self._verified(heat, rule, region)
+                verified, panel["verified"] = self._verified(heat, rule, region, context.seed)
                 result |= verified
             rows.append(result)
             panels.append(panel)
@@ -406,6 +414,8 @@ class PlacementTask:
                 "mean_verified_iou": float(np.mean(verified)) if verified else None,
                 "median_verify_s": float(np.median([r["verify_s"] for r in rows])),
                 "median_verify_labels": float(np.median([r["verify_labels"] for r in rows])),
+                "mean_best_verified_robust": _mean_or_none(
+                    [r["best_verified_robust"] for r in rows]),
             }
         if isinstance(rule, FittedRule | ExpectedIoURule):
             results["region_model"] = rule.model.to_dict()
@@ -516,20 +526,22 @@ class PlacementTask:
                             scene=scene, row=row, moved=moved, fixed=fixed, kind=kind,
                             theta=theta, grid=grid)
 
-    def _verified(self, heat: HeatmapScene, rule: RegionRule, region: NDArray[np.bool_]
-                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+    def _verified(self, heat: HeatmapScene, rule: RegionRule, region: NDArray[np.bool_],
+                  seed: int) -> tuple[dict[str, Any], dict[str, Any]]:
         """The region verified by exact labels within ``verify_budget`` (placements ordered
         by the rule's region model, or by ``p_cage`` for a threshold rule): its metrics and
-        its figure panel (the certified and the labelled maps, the best placement)."""
+        its figure panel (the certified and the labelled maps, the best placement, chosen by
+        its robustness under the planner's perturbed object poses of ``seed``)."""
         probability = (model_probability(rule.model, heat)
                        if isinstance(rule, FittedRule | ExpectedIoURule) else heat.p_cage)
-        label = placement_labeller(heat.scene.record.disks, [heat.grid.tools[k]
-                                                              for k in heat.idx])
+        tools = [heat.grid.tools[k] for k in heat.idx]
+        label = placement_labeller(heat.scene.record.disks, tools)
         start = time.perf_counter()
         result = verify_region(probability, region, heat.idx, self.grid, label,
                                self.verify_budget)
         seconds = time.perf_counter() - start
-        best = result.best
+        chosen = robust_best(result, placement_robustness(heat.scene.record.disks, tools, seed))
+        best, robust = (None, None) if chosen is None else chosen
         shape = heat.grid.valid.shape
         iou = region_iou(result.certified, heat.in_cage)
         panel = {"certified": _scatter(heat.idx, result.certified, shape, False),
@@ -545,6 +557,8 @@ class PlacementTask:
             "verify_s": seconds,
             "best_verified_q_cl": None if best is None else float(result.q_cl[best]),
             "best_verified_placement": None if best is None else int(heat.idx[best]),
+            "best_verified_robust": None if robust is None else robust.fraction_in_cage,
+            "best_verified_worst_q_cl": None if robust is None else robust.worst_q_cl,
         }
         log.info("%s verified: %s", heat.scene.record.id, metrics)
         return metrics, panel
@@ -605,6 +619,23 @@ def placement_labeller(object_disks: Disks, tools: list[Disks]) -> Labeller:
         return (np.array([lab.in_cage for lab in labels], dtype=bool),
                 np.array([lab.q_cl for lab in labels]))
     return label
+
+
+def placement_robustness(object_disks: Disks, tools: list[Disks], seed: int) -> RobustnessOf:
+    """The robustness of placements (positions into ``tools``) as a plan of ``seed`` measures
+    its cages (:func:`cagelearn.planning.robustness.planner_robustness`), labelled on this
+    process's cores."""
+    def measure(positions: NDArray[np.int64]) -> list[Robustness]:
+        with ThreadedLabeller(object_disks) as labeller:
+            return planner_robustness(labeller, object_disks, [tools[k] for k in positions],
+                                      seed)
+    return measure
+
+
+def _mean_or_none(values: list[float | None]) -> float | None:
+    """The mean of the values that are not None (None if none is)."""
+    kept = [v for v in values if v is not None]
+    return float(np.mean(kept)) if kept else None
 
 
 def _scatter(idx: NDArray, values: NDArray, shape: tuple[int, int], fill: Any) -> NDArray:

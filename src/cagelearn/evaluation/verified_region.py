@@ -15,8 +15,10 @@ It stops when the budget is spent or no predicted placement is left unlabelled. 
 region is the certified placements alone, so it has no false positives. It is ``closed`` when
 every collision-free neighbour of a certified placement was labelled: each of its blobs is then
 a whole connected part of the true region; a blob the prediction missed entirely is missed.
-The labels also carry the exact Q_cl of every certified placement, so the best of them (the
-lowest Q_cl: the tightest cage) is a verified answer to "where should the last tool go".
+The labels also carry the exact Q_cl of every certified placement. :func:`robust_best` picks
+from the tightest of them (the lowest Q_cl) the one that holds best when the object is not
+quite where it was seen (:mod:`cagelearn.planning.robustness`): a verified answer to "where
+should the last tool go", with its robustness.
 """
 
 from __future__ import annotations
@@ -27,12 +29,20 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from cagelearn.planning.result import Robustness
+
 DEFAULT_BATCH = 32
 """Placements labelled per call of the labeller (one batch of the grid labeller)."""
 
 Labeller = Callable[[NDArray[np.int64]], tuple[NDArray[np.bool_], NDArray[np.float64]]]
 """Exact labels of placements (positions into the heatmap's collision-free placements):
 ``(in_cage, q_cl)``, each of their shape."""
+
+RobustnessOf = Callable[[NDArray[np.int64]], list[Robustness]]
+"""The robustness figures of placements (positions as for :data:`Labeller`), one each."""
+
+ROBUST_CANDIDATES = 4
+"""Certified placements of the lowest Q_cl whose robustness :func:`robust_best` measures."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,14 +67,6 @@ class VerifiedRegion:
     def n_labels(self) -> int:
         """Exact labels spent."""
         return int(self.labelled.sum())
-
-    @property
-    def best(self) -> int | None:
-        """Position of the certified placement with the lowest Q_cl (None if none)."""
-        if not self.certified.any():
-            return None
-        q = np.where(self.certified, self.q_cl, np.inf)
-        return int(np.argmin(q))
 
 
 def grid_neighbours(idx: NDArray[np.int64], size: int) -> list[NDArray[np.int64]]:
@@ -130,3 +132,26 @@ def verify_region(probability: NDArray[np.float64], predicted: NDArray[np.bool_]
     closed = all(labelled[neighbours[i]].all() for i in np.flatnonzero(certified))
     exhausted = bool(any(predicted & ~labelled))
     return VerifiedRegion(certified, labelled, q_cl, closed, exhausted)
+
+
+def robust_best(region: VerifiedRegion, robustness_of: RobustnessOf,
+                candidates: int = ROBUST_CANDIDATES) -> tuple[int, Robustness] | None:
+    """The best certified placement of ``region`` and its robustness, or None if none is
+    certified: of the ``candidates`` with the lowest Q_cl, the one with the largest fraction in
+    C_cage under the perturbed poses, then the lowest worst Q_cl, then the lowest Q_cl (the
+    planner's robust order, :func:`cagelearn.planning.result.robust_key_of`)."""
+    if isinstance(candidates, bool) or not isinstance(candidates, int) or candidates < 1:
+        raise ValueError(f"candidates must be an int >= 1, got {candidates!r}")
+    certified = np.flatnonzero(region.certified)
+    if certified.size == 0:
+        return None
+    chosen = certified[np.argsort(region.q_cl[certified], kind="stable")[:candidates]]
+    figures = robustness_of(chosen)
+
+    def key(j: int) -> tuple[float, float, float]:
+        worst = figures[j].worst_q_cl
+        return (-figures[j].fraction_in_cage, np.inf if worst is None else worst,
+                float(region.q_cl[chosen[j]]))
+
+    j = min(range(chosen.size), key=key)
+    return int(chosen[j]), figures[j]

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from cagelearn.caging.labels import CageLabel
 from cagelearn.geometry import Disks, rotation_matrix
+from cagelearn.planning.formations import object_centre
 from cagelearn.planning.labelling import ThreadedLabeller
 from cagelearn.planning.result import Robustness
 
@@ -68,6 +69,14 @@ def robustness_of_many(labeller: ThreadedLabeller, tool_sets: Sequence[Disks],
     n = len(poses)
     return [_figure(labels[k * n : (k + 1) * n], max_shift, max_turn)
             for k in range(len(tool_sets))]
+
+
+def planner_robustness(labeller: ThreadedLabeller, object_disks: Disks,
+                       tool_sets: Sequence[Disks], seed: int) -> list[Robustness]:
+    """:func:`robustness_of_many` as a plan of seed ``seed`` measures its cages: under
+    :func:`planner_poses`, about the object's centre."""
+    return robustness_of_many(labeller, tool_sets, planner_poses(seed), DEFAULT_SHIFT,
+                              np.radians(DEFAULT_TURN_DEG), object_centre(object_disks))
 
 
 def _figure(labels: Sequence[CageLabel], max_shift: float, max_turn: float) -> Robustness:

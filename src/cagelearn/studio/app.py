@@ -201,7 +201,7 @@ def create_app(config: StudioConfig, resources: Resources | None = None,
                 session.heat.cancelled.set()
             session.heat = heat
             labeller = session.labeller
-        threading.Thread(target=_truth, args=(heat, labeller), daemon=True,
+        threading.Thread(target=_truth, args=(heat, labeller, session.query.disks), daemon=True,
                          name="studio-truth").start()
         return heat.summary()
 
@@ -268,10 +268,10 @@ async def read_limited(request: Request, limit: int) -> bytes:
     return b"".join(chunks)
 
 
-def _truth(heat: Any, labeller: Any) -> None:
+def _truth(heat: Any, labeller: Any, object_disks: np.ndarray) -> None:
     """The heatmap's truth in the background (a labeller closed meanwhile ends it)."""
     try:
-        label_truth(heat, labeller)
+        label_truth(heat, labeller, object_disks)
     except RuntimeError:  # the object changed and its labeller was shut down
         heat.cancelled.set()
 

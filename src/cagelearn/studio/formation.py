@@ -7,7 +7,6 @@ radians), as the page sends them.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -16,15 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cagelearn.geometry import Disks
-from cagelearn.planning.formations import object_centre
 from cagelearn.planning.labelling import ThreadedLabeller
 from cagelearn.planning.result import NetworkScore, Proposal, Provenance
-from cagelearn.planning.robustness import (
-    DEFAULT_SHIFT,
-    DEFAULT_TURN_DEG,
-    planner_poses,
-    robustness_of_many,
-)
+from cagelearn.planning.robustness import planner_robustness
 from cagelearn.sampling import MAX_TOOLS
 from cagelearn.studio.objects import BadInput
 from cagelearn.studio.resources import Resources
@@ -94,9 +87,7 @@ def edited_proposal(resources: Resources, labeller: ThreadedLabeller, object_dis
     cert = labeller.certificate(labeller.grid.label(formation.disks))
     if not cert.in_cage:
         return None
-    poses = planner_poses(seed)
-    rob = robustness_of_many(labeller, [formation.disks], poses, DEFAULT_SHIFT,
-                             math.radians(DEFAULT_TURN_DEG), object_centre(object_disks))[0]
+    rob = planner_robustness(labeller, object_disks, [formation.disks], seed)[0]
     net = network_figures(resources, object_disks, formation)
     network = None
     if net is not None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from functools import cached_property
 from typing import Any
 
@@ -30,9 +30,10 @@ from cagelearn.evaluation.region_rule import (
     placement_features,
     region_iou,
 )
-from cagelearn.evaluation.verified_region import verify_region
+from cagelearn.evaluation.verified_region import robust_best, verify_region
 from cagelearn.geometry import Disks
 from cagelearn.planning.labelling import ThreadedLabeller
+from cagelearn.planning.robustness import planner_robustness
 from cagelearn.studio.formation import Formation
 from cagelearn.studio.objects import BadInput
 from cagelearn.studio.resources import Resources
@@ -40,6 +41,9 @@ from cagelearn.studio.resources import Resources
 DEFAULT_SIZE = 48
 TRUTH_CHUNK = 64
 """Placements labelled between two looks at whether the heatmap was superseded."""
+ROBUST_SEED = 0
+"""The verified best placement's robustness is measured under the planner's poses of this seed
+(the planner's default)."""
 
 
 @dataclass
@@ -92,9 +96,10 @@ class Heatmap:
     def truth(self) -> dict[str, Any]:
         """The labeller's verdicts so far: flat indices in C_cage, how many are labelled, the
         verified region once it is known (``verified``: its certified flat indices, labels
-        spent, whether it is closed, seconds, the best placement and its exact Q_cl; None
-        before), and once all are labelled, the predicted region's IoU with the true one (None
-        before, or where both are empty)."""
+        spent, whether it is closed, seconds, the best placement, its exact Q_cl and its
+        robustness under the planner's perturbed poses; None before), and once all are
+        labelled, the predicted region's IoU with the true one (None before, or where both are
+        empty)."""
         found = dict(self.true_in_cage)
         done = len(found) == self.idx.size
         iou = None
@@ -145,11 +150,12 @@ class _Superseded(Exception):
     """The heatmap was replaced while its truth was being labelled."""
 
 
-def label_truth(heat: Heatmap, labeller: ThreadedLabeller) -> None:
-    """Label ``heat``'s placements until done or cancelled: first its verified region (the
-    predicted region, most probable under the region model first, grown over the collision-free
-    neighbours of every certified placement until it is closed; ``heat.verified``), then the
-    rest, the highest ``p_cage`` first."""
+def label_truth(heat: Heatmap, labeller: ThreadedLabeller, object_disks: Disks) -> None:
+    """Label ``heat``'s placements of ``object_disks`` ``(N, 3)`` until done or cancelled:
+    first its verified region (the predicted region, most probable under the region model
+    first, grown over the collision-free neighbours of every certified placement until it is
+    closed) and its best placement (:func:`robust_best`; ``heat.verified``), then the rest, the
+    highest ``p_cage`` first."""
     start = time.perf_counter()
 
     def label(positions: NDArray[np.int64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
@@ -164,12 +170,16 @@ def label_truth(heat: Heatmap, labeller: ThreadedLabeller) -> None:
     try:
         region = verify_region(heat.region_probability, heat.in_region, heat.idx, heat.size,
                                label, int(heat.idx.size))
-        best = region.best
+        seconds = time.perf_counter() - start
+        chosen = robust_best(region, lambda positions: planner_robustness(
+            labeller, object_disks, [heat.tools[int(i)] for i in positions], ROBUST_SEED))
+        best, robust = (None, None) if chosen is None else chosen
         heat.verified = {
             "certified": heat.idx[region.certified].tolist(), "labels": region.n_labels,
-            "closed": region.closed, "seconds": time.perf_counter() - start,
+            "closed": region.closed, "seconds": seconds,
             "best": None if best is None else int(heat.idx[best]),
-            "best_q_cl": None if best is None else float(region.q_cl[best])}
+            "best_q_cl": None if best is None else float(region.q_cl[best]),
+            "best_robustness": None if robust is None else asdict(robust)}
         rest = heat.truth_order[~region.labelled[heat.truth_order]]
         for begin in range(0, rest.size, TRUTH_CHUNK):
             label(rest[begin : begin + TRUTH_CHUNK])

@@ -320,7 +320,8 @@ function heatStatus(h) {  // what the networks' heatmap shows, for the status li
 }
 function verifiedStatus(v) {  // the verified region, certified by the labeller (none yet: "")
   if (!v) return "verifying the predicted region … · ";
-  const best = v.best === null ? "no placement in C_cage" : `best placement (red star) Q_cl ${v.best_q_cl.toFixed(2)}`;
+  const r = v.best_robustness;
+  const best = v.best === null ? "no placement in C_cage" : `best placement (red star) Q_cl ${v.best_q_cl.toFixed(2)}, robust: ${r.n_in_cage}/${r.n_poses} poses${r.n_in_cage < r.n_poses ? " (weak)" : ""}`;
   return `verified region: ${v.certified.length} placements certified in ${v.labels} labels, ${v.seconds.toFixed(1)} s (${v.closed ? "closed" : "open"}); ${best} · `;
 }
 async function pollTruth(id, seq) {

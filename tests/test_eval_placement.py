@@ -110,6 +110,7 @@ def test_placement_heatmaps(tmp_path, tiny_checkpoints):
             assert row["best_verified_q_cl"] == kept["test/0/q_cl"][best]
             assert 0 <= row["best_verified_robust"] <= 1  # under the planner's 8 poses
             assert r["mean_best_verified_robust"] == row["best_verified_robust"]
+            assert row["tightest_verified_robust"] <= row["best_verified_robust"]
         else:
             assert row["best_verified_robust"] is None and r["mean_best_verified_robust"] is None
 

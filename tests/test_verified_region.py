@@ -101,11 +101,12 @@ def test_the_best_placement_is_the_most_robust_of_the_tightest():
         asked.append(list(positions))
         return [figure(5, 1.0), figure(8, 2.0), figure(8, 1.5), figure(3, 1.0)][:len(positions)]
 
-    best, rob = robust_best(v, measure, candidates=4)
+    best = robust_best(v, measure, candidates=4)
     assert asked == [list(tightest[:4])]  # only the 4 tightest are measured
-    assert best == tightest[2] and rob.n_in_cage == 8 and rob.worst_q_cl == 1.5
-    best, _ = robust_best(v, measure, candidates=1)
-    assert best == tightest[0]  # alone, the tightest is the best however weak
+    assert best.position == tightest[2] and best.robustness.n_in_cage == 8
+    assert best.robustness.worst_q_cl == 1.5 and best.tightest.n_in_cage == 5
+    alone = robust_best(v, measure, candidates=1)
+    assert alone.position == tightest[0]  # alone, the tightest is the best however weak
     with pytest.raises(ValueError, match="candidates must be an int >= 1, got 0"):
         robust_best(v, measure, candidates=0)
 

@@ -416,6 +416,8 @@ class PlacementTask:
                 "median_verify_labels": float(np.median([r["verify_labels"] for r in rows])),
                 "mean_best_verified_robust": _mean_or_none(
                     [r["best_verified_robust"] for r in rows]),
+                "mean_tightest_verified_robust": _mean_or_none(
+                    [r["tightest_verified_robust"] for r in rows]),
             }
         if isinstance(rule, FittedRule | ExpectedIoURule):
             results["region_model"] = rule.model.to_dict()
@@ -541,7 +543,7 @@ class PlacementTask:
                                self.verify_budget)
         seconds = time.perf_counter() - start
         chosen = robust_best(result, placement_robustness(heat.scene.record.disks, tools, seed))
-        best, robust = (None, None) if chosen is None else chosen
+        best, robust, tightest = (None, None, None) if chosen is None else chosen
         shape = heat.grid.valid.shape
         iou = region_iou(result.certified, heat.in_cage)
         panel = {"certified": _scatter(heat.idx, result.certified, shape, False),
@@ -559,6 +561,7 @@ class PlacementTask:
             "best_verified_placement": None if best is None else int(heat.idx[best]),
             "best_verified_robust": None if robust is None else robust.fraction_in_cage,
             "best_verified_worst_q_cl": None if robust is None else robust.worst_q_cl,
+            "tightest_verified_robust": None if tightest is None else tightest.fraction_in_cage,
         }
         log.info("%s verified: %s", heat.scene.record.id, metrics)
         return metrics, panel

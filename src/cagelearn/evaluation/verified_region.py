@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -134,12 +135,22 @@ def verify_region(probability: NDArray[np.float64], predicted: NDArray[np.bool_]
     return VerifiedRegion(certified, labelled, q_cl, closed, exhausted)
 
 
+class BestPlacement(NamedTuple):
+    """:func:`robust_best`'s choice: its ``position`` (into the heatmap's collision-free
+    placements) and ``robustness``, beside the robustness of the ``tightest`` certified
+    placement (the lowest Q_cl), which it replaces where that one holds under fewer poses."""
+
+    position: int
+    robustness: Robustness
+    tightest: Robustness
+
+
 def robust_best(region: VerifiedRegion, robustness_of: RobustnessOf,
-                candidates: int = ROBUST_CANDIDATES) -> tuple[int, Robustness] | None:
-    """The best certified placement of ``region`` and its robustness, or None if none is
-    certified: of the ``candidates`` with the lowest Q_cl, the one with the largest fraction in
-    C_cage under the perturbed poses, then the lowest worst Q_cl, then the lowest Q_cl (the
-    planner's robust order, :func:`cagelearn.planning.result.robust_key_of`)."""
+                candidates: int = ROBUST_CANDIDATES) -> BestPlacement | None:
+    """The best certified placement of ``region``, or None if none is certified: of the
+    ``candidates`` with the lowest Q_cl, the one with the largest fraction in C_cage under the
+    perturbed poses, then the lowest worst Q_cl, then the lowest Q_cl (the planner's robust
+    order, :func:`cagelearn.planning.result.robust_key_of`)."""
     if isinstance(candidates, bool) or not isinstance(candidates, int) or candidates < 1:
         raise ValueError(f"candidates must be an int >= 1, got {candidates!r}")
     certified = np.flatnonzero(region.certified)
@@ -154,4 +165,4 @@ def robust_best(region: VerifiedRegion, robustness_of: RobustnessOf,
                 float(region.q_cl[chosen[j]]))
 
     j = min(range(chosen.size), key=key)
-    return int(chosen[j]), figures[j]
+    return BestPlacement(int(chosen[j]), figures[j], figures[0])

@@ -173,13 +173,12 @@ def label_truth(heat: Heatmap, labeller: ThreadedLabeller, object_disks: Disks) 
         seconds = time.perf_counter() - start
         chosen = robust_best(region, lambda positions: planner_robustness(
             labeller, object_disks, [heat.tools[int(i)] for i in positions], ROBUST_SEED))
-        best, robust = (None, None) if chosen is None else chosen
         heat.verified = {
             "certified": heat.idx[region.certified].tolist(), "labels": region.n_labels,
             "closed": region.closed, "seconds": seconds,
-            "best": None if best is None else int(heat.idx[best]),
-            "best_q_cl": None if best is None else float(region.q_cl[best]),
-            "best_robustness": None if robust is None else asdict(robust)}
+            "best": None if chosen is None else int(heat.idx[chosen.position]),
+            "best_q_cl": None if chosen is None else float(region.q_cl[chosen.position]),
+            "best_robustness": None if chosen is None else asdict(chosen.robustness)}
         rest = heat.truth_order[~region.labelled[heat.truth_order]]
         for begin in range(0, rest.size, TRUTH_CHUNK):
             label(rest[begin : begin + TRUTH_CHUNK])

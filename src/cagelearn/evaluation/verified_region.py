@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from cagelearn.planning.result import Robustness
+from cagelearn.planning.result import Robustness, holding_key
 
 DEFAULT_BATCH = 32
 """Placements labelled per call of the labeller (one batch of the grid labeller)."""
@@ -150,7 +150,7 @@ def robust_best(region: VerifiedRegion, robustness_of: RobustnessOf,
     """The best certified placement of ``region``, or None if none is certified: of the
     ``candidates`` with the lowest Q_cl, the one with the largest fraction in C_cage under the
     perturbed poses, then the lowest worst Q_cl, then the lowest Q_cl (the planner's robust
-    order, :func:`cagelearn.planning.result.robust_key_of`)."""
+    order, :func:`cagelearn.planning.result.holding_key`)."""
     if isinstance(candidates, bool) or not isinstance(candidates, int) or candidates < 1:
         raise ValueError(f"candidates must be an int >= 1, got {candidates!r}")
     certified = np.flatnonzero(region.certified)
@@ -160,9 +160,7 @@ def robust_best(region: VerifiedRegion, robustness_of: RobustnessOf,
     figures = robustness_of(chosen)
 
     def key(j: int) -> tuple[float, float, float]:
-        worst = figures[j].worst_q_cl
-        return (-figures[j].fraction_in_cage, np.inf if worst is None else worst,
-                float(region.q_cl[chosen[j]]))
+        return (*holding_key(figures[j]), float(region.q_cl[chosen[j]]))
 
     j = min(range(chosen.size), key=key)
     return BestPlacement(int(chosen[j]), figures[j], figures[0])

@@ -125,13 +125,19 @@ def robust_key(proposal: Proposal) -> tuple[float, float, tuple[bool, float, flo
     return robust_key_of(proposal.robustness, proposal.certificate)
 
 
+def holding_key(rob: Robustness | None) -> tuple[float, float]:
+    """How well a cage holds, smaller first: the largest fraction of poses in C_cage, then the
+    lowest worst Q_cl there (None: not measured, last)."""
+    fraction = rob.fraction_in_cage if rob is not None else -1.0
+    worst = rob.worst_q_cl if rob is not None and rob.worst_q_cl is not None else math.inf
+    return (-fraction, worst)
+
+
 def robust_key_of(rob: Robustness | None, cert: Certificate
                   ) -> tuple[float, float, tuple[bool, float, float]]:
     """:func:`robust_key` of a cage's figure ``rob`` (None: not measured, last) and its
     certificate."""
-    fraction = rob.fraction_in_cage if rob is not None else -1.0
-    worst = rob.worst_q_cl if rob is not None and rob.worst_q_cl is not None else math.inf
-    return (-fraction, worst, quality_key(cert))
+    return (*holding_key(rob), quality_key(cert))
 
 
 @dataclass(frozen=True)

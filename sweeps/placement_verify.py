@@ -42,13 +42,13 @@ def score_run(test: list[StoredHeatmap], budgets: list[int]) -> dict[str, Any]:
     """Per budget: IoU of each heatmap's verified region (budget 0: the unverified predicted
     region), labels spent, closed regions, and the paired gain over the unverified region."""
     model = load_region_model().model
+    probabilities = [model_probability(model, heat) for heat in test]
+    predictions = [expected_iou_region(probability) for probability in probabilities]
     per_budget: dict[str, Any] = {}
     base: list[float | None] = []
     for budget in budgets:
         ious, labels, closed = [], [], []
-        for heat in test:
-            probability = model_probability(model, heat)
-            predicted = expected_iou_region(probability)
+        for heat, probability, predicted in zip(test, probabilities, predictions, strict=True):
             if budget == 0:
                 ious.append(region_iou(predicted, heat.in_cage))
                 continue
@@ -59,6 +59,9 @@ def score_run(test: list[StoredHeatmap], budgets: list[int]) -> dict[str, Any]:
         if budget == 0:
             base = ious
         known = [v for v in ious if v is not None]
+        if len(known) < 2:
+            raise ValueError(f"budget {budget}: {len(known)} of {len(test)} heatmaps have a "
+                             f"region to score; an interval needs at least 2")
         mean, _, low, high = t_interval(known)
         per_budget[str(budget)] = {
             "mean_iou": mean, "low": low, "high": high, "iou": ious,

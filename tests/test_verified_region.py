@@ -68,7 +68,7 @@ def test_the_budget_bounds_the_labels_and_an_open_region_says_so():
     assert v.n_labels == 5 and not v.closed and v.exhausted
     assert not np.any(v.certified & ~true)
     empty = verify_region(true.astype(float), predicted, idx, SIZE, oracle(true, q, []), 0)
-    assert empty.n_labels == 0 and empty.closed
+    assert empty.n_labels == 0 and not empty.closed  # nothing certified is never closed
     assert robust_best(empty, lambda positions: []) is None
 
 
@@ -119,3 +119,11 @@ def test_bad_arguments_are_named():
         verify_region(np.zeros(idx.size), true, idx, SIZE, oracle(true, q, []), 4, batch=0)
     with pytest.raises(ValueError, match=r"one shape \(B,\)"):
         verify_region(np.zeros(3), true, idx, SIZE, oracle(true, q, []), 4)
+    with pytest.raises(ValueError, match="size must be an int >= 1, got 0"):
+        verify_region(np.zeros(idx.size), true, idx, 0, oracle(true, q, []), 4)
+    with pytest.raises(ValueError, match=r"idx must lie in \[0, 16\) for a 4 x 4 grid"):
+        verify_region(np.zeros(idx.size), true, idx, 4, oracle(true, q, []), 4)
+    idx, true, q = scene([(5, 5)])
+    some = verify_region(true.astype(float), true, idx, SIZE, oracle(true, q, []), 8)
+    with pytest.raises(ValueError, match="robustness_of returned 0 figures for 4 placements"):
+        robust_best(some, lambda positions: [])

@@ -72,6 +72,7 @@ from cagelearn.evaluation.timing import WORST_CASE_THRESHOLD, median_seconds
 from cagelearn.evaluation.verified_region import (
     Labeller,
     RobustnessOf,
+    label_arrays,
     robust_best,
     verify_region,
 )
@@ -94,6 +95,7 @@ LABELLED_RGB = (1.0, 0.93, 0.7)  # placements the verification labelled outside 
 OBJECT_DRAW_COLOUR = "#222222"
 LABEL_CHUNK = 512  # ground-truth labels per progress step
 MAX_BASE_TRIES = 20  # C_cage rows tried for a base configuration whose moved tool matters
+DEFAULT_VERIFY_BUDGET = 256  # exact labels per heatmap verifying its region (task.verify_budget)
 
 
 @dataclass(frozen=True, eq=False)
@@ -293,7 +295,7 @@ class PlacementTask:
         self, n_objects: int = 3, n_tools: int = 4, grid: int = 64, threshold: float | None = None,
         repeats: int = 3, split: str = "test", tune_split: str | None = "val",
         tune_objects: int = 0, threshold_mode: str = "expected_iou", skip_objects: int = 0,
-        verify_budget: int = 0,
+        verify_budget: int = DEFAULT_VERIFY_BUDGET,
     ) -> None:
         if not isinstance(n_objects, int) or n_objects < 1:
             raise ValueError(f"n_objects must be a positive int, got {n_objects!r}")
@@ -408,10 +410,9 @@ class PlacementTask:
             "threshold_source": source,
         }
         if self.verify_budget:
-            verified = [r["verified_iou"] for r in rows if r["verified_iou"] is not None]
             results |= {
                 "verify_budget": self.verify_budget,
-                "mean_verified_iou": float(np.mean(verified)) if verified else None,
+                "mean_verified_iou": _mean_or_none([r["verified_iou"] for r in rows]),
                 "median_verify_s": float(np.median([r["verify_s"] for r in rows])),
                 "median_verify_labels": float(np.median([r["verify_labels"] for r in rows])),
                 "mean_best_verified_robust": _mean_or_none(
@@ -522,9 +523,7 @@ class PlacementTask:
         labels = []
         for start in range(0, idx.size, LABEL_CHUNK):
             labels += label_batch(obj, tools[start : start + LABEL_CHUNK])
-        return HeatmapScene(idx, p_cage, q_net, eps_col, tolerance,
-                            np.array([lab.in_cage for lab in labels], dtype=bool),
-                            np.array([lab.q_cl for lab in labels]),
+        return HeatmapScene(idx, p_cage, q_net, eps_col, tolerance, *label_arrays(labels),
                             scene=scene, row=row, moved=moved, fixed=fixed, kind=kind,
                             theta=theta, grid=grid)
 
@@ -618,9 +617,7 @@ def placement_labeller(object_disks: Disks, tools: list[Disks]) -> Labeller:
     """The grid labeller on placements: positions into ``tools`` (each placement's tool
     disks ``(M, 3)``) to their ``(in_cage, q_cl)``."""
     def label(positions: NDArray[np.int64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-        labels = label_batch(object_disks, [tools[k] for k in positions])
-        return (np.array([lab.in_cage for lab in labels], dtype=bool),
-                np.array([lab.q_cl for lab in labels]))
+        return label_arrays(label_batch(object_disks, [tools[k] for k in positions]))
     return label
 
 

@@ -13,8 +13,9 @@ exact grid labels (:func:`cagelearn.caging.label_batch`) where the guess says th
 
 It stops when the budget is spent or no predicted placement is left unlabelled. The verified
 region is the certified placements alone, so it has no false positives. It is ``closed`` when
-every collision-free neighbour of a certified placement was labelled: each of its blobs is then
-a whole connected part of the true region; a blob the prediction missed entirely is missed.
+it certified a placement and every collision-free neighbour of a certified placement was
+labelled: each of its blobs is then a whole connected part of the true region; a blob the
+prediction missed entirely is missed.
 The labels also carry the exact Q_cl of every certified placement. :func:`robust_best` picks
 from the tightest of them (the lowest Q_cl) the one that holds best when the object is not
 quite where it was seen (:mod:`cagelearn.planning.robustness`): a verified answer to "where
@@ -23,13 +24,14 @@ should the last tool go", with its robustness.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from cagelearn.caging.labels import CageLabel
 from cagelearn.planning.result import Robustness, holding_key
 
 DEFAULT_BATCH = 32
@@ -54,7 +56,8 @@ class VerifiedRegion:
         certified: ``(B,)`` placements the labeller found in C_cage (the verified region).
         labelled: ``(B,)`` placements the labeller labelled.
         q_cl: ``(B,)`` the labeller's Q_cl where labelled, NaN elsewhere (workspace units).
-        closed: every collision-free grid neighbour of a certified placement was labelled.
+        closed: a placement is certified and every collision-free grid neighbour of a
+            certified placement was labelled.
         exhausted: the budget ran out before the predicted region was labelled.
     """
 
@@ -70,9 +73,21 @@ class VerifiedRegion:
         return int(self.labelled.sum())
 
 
+def label_arrays(labels: Sequence[CageLabel]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """``labels`` as a :data:`Labeller` returns them: the ``(B,)`` arrays of C_cage membership
+    and Q_cl."""
+    return (np.array([lab.in_cage for lab in labels], dtype=bool),
+            np.array([lab.q_cl for lab in labels], dtype=np.float64))
+
+
 def grid_neighbours(idx: NDArray[np.int64], size: int) -> list[NDArray[np.int64]]:
     """Per placement (flat indices ``idx`` into a ``size x size`` grid, ``(B,)``), the
     positions into ``idx`` of its collision-free 8-neighbours."""
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise ValueError(f"size must be an int >= 1, got {size!r}")
+    if idx.size and (idx.min() < 0 or idx.max() >= size * size):
+        raise ValueError(f"idx must lie in [0, {size * size}) for a {size} x {size} grid, got "
+                         f"[{idx.min()}, {idx.max()}]")
     position = np.full(size * size, -1, dtype=np.int64)
     position[idx] = np.arange(idx.size)
     rows, cols = np.divmod(idx, size)
@@ -95,6 +110,7 @@ def verify_region(probability: NDArray[np.float64], predicted: NDArray[np.bool_]
             (the order in which placements are labelled).
         predicted: ``(B,)`` the predicted region (where certification starts).
         idx: ``(B,)`` the placements' flat indices into the ``size x size`` grid.
+        size: the grid's placements per side.
         label: the exact labeller of placements (:data:`Labeller`).
         budget: the most placements labelled (>= 0).
         batch: placements per labeller call (>= 1).
@@ -130,7 +146,8 @@ def verify_region(probability: NDArray[np.float64], predicted: NDArray[np.bool_]
         if not seeds:
             break
         take(seeds[:batch])
-    closed = all(labelled[neighbours[i]].all() for i in np.flatnonzero(certified))
+    closed = bool(certified.any()) and all(labelled[neighbours[i]].all()
+                                           for i in np.flatnonzero(certified))
     exhausted = bool(any(predicted & ~labelled))
     return VerifiedRegion(certified, labelled, q_cl, closed, exhausted)
 
@@ -138,7 +155,8 @@ def verify_region(probability: NDArray[np.float64], predicted: NDArray[np.bool_]
 class BestPlacement(NamedTuple):
     """:func:`robust_best`'s choice: its ``position`` (into the heatmap's collision-free
     placements) and ``robustness``, beside the robustness of the ``tightest`` certified
-    placement (the lowest Q_cl), which it replaces where that one holds under fewer poses."""
+    placement (the lowest Q_cl), which it replaces where another of the candidates holds
+    under more poses, or under as many with a lower worst Q_cl."""
 
     position: int
     robustness: Robustness
@@ -158,6 +176,9 @@ def robust_best(region: VerifiedRegion, robustness_of: RobustnessOf,
         return None
     chosen = certified[np.argsort(region.q_cl[certified], kind="stable")[:candidates]]
     figures = robustness_of(chosen)
+    if len(figures) != chosen.size:
+        raise ValueError(f"robustness_of returned {len(figures)} figures for {chosen.size} "
+                         f"placements")
 
     def key(j: int) -> tuple[float, float, float]:
         return (*holding_key(figures[j]), float(region.q_cl[chosen[j]]))

@@ -107,7 +107,7 @@ class Robustness:
         fraction_in_cage: ``n_in_cage / n_poses``.
         worst_q_cl: the largest Q_cl over the poses in C_cage (None if none is).
         max_shift, max_turn_deg: the perturbation's bounds (uniform in ``±max_shift`` per axis
-            and ``±max_turn_deg`` about the object's origin).
+            and ``±max_turn_deg`` about a pivot: the object's centre for the planner).
     """
 
     n_poses: int

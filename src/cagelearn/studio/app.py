@@ -194,14 +194,17 @@ def create_app(config: StudioConfig, resources: Resources | None = None,
             raise BadInput("moved and size must be integers")
         with session.lock:
             heat_id = (session.heat.id + 1) if session.heat is not None else 1
-        heat = await run_in_threadpool(network_heatmap, res, session.query.disks, formation,
-                                       moved, size, heat_id)
+            token, disks = session.token, session.query.disks
+        heat = await run_in_threadpool(network_heatmap, res, disks, formation, moved, size,
+                                       heat_id)
         with session.lock:
+            if session.token != token:
+                raise HTTPException(409, "the object changed while its heatmap was computed")
             if session.heat is not None:
                 session.heat.cancelled.set()
             session.heat = heat
             labeller = session.labeller
-        threading.Thread(target=_truth, args=(heat, labeller, session.query.disks), daemon=True,
+        threading.Thread(target=_truth, args=(heat, labeller, disks), daemon=True,
                          name="studio-truth").start()
         return heat.summary()
 

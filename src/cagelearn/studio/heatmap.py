@@ -30,7 +30,7 @@ from cagelearn.evaluation.region_rule import (
     placement_features,
     region_iou,
 )
-from cagelearn.evaluation.verified_region import robust_best, verify_region
+from cagelearn.evaluation.verified_region import label_arrays, robust_best, verify_region
 from cagelearn.geometry import Disks
 from cagelearn.planning.labelling import ThreadedLabeller
 from cagelearn.planning.robustness import planner_robustness
@@ -164,8 +164,7 @@ def label_truth(heat: Heatmap, labeller: ThreadedLabeller, object_disks: Disks) 
         labels = labeller.labels([heat.tools[int(i)] for i in positions])
         for i, lab in zip(positions, labels, strict=True):
             heat.true_in_cage[int(heat.idx[int(i)])] = bool(lab.in_cage)
-        return (np.array([lab.in_cage for lab in labels], dtype=bool),
-                np.array([lab.q_cl for lab in labels], dtype=np.float64))
+        return label_arrays(labels)
 
     try:
         region = verify_region(heat.region_probability, heat.in_region, heat.idx, heat.size,

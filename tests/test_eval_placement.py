@@ -115,6 +115,25 @@ def test_placement_heatmaps(tmp_path, tiny_checkpoints):
             assert row["best_verified_robust"] is None and r["mean_best_verified_robust"] is None
 
 
+def test_the_verified_region_of_the_shipped_networks(tmp_path):
+    """The shipped networks' region verified by real labels: certified placements only (a
+    subset of the true region), grown until closed, and a best placement in C_cage whose
+    robustness under the planner's 8 poses is at least the tightest one's."""
+    r = run_eval("placement", tmp_path, None, "task.grid=24", "task.n_objects=1",
+                 "task.repeats=1", "task.verify_budget=64")
+    row = r["objects"][0]
+    assert r["verify_budget"] == 64 and 1 <= row["verify_labels"] <= 64
+    assert row["verified_region"] >= 1 and row["verify_closed"]
+    assert row["verified_iou"] == pytest.approx(row["verified_region"] / row["true_region"])
+    assert r["mean_verified_iou"] == row["verified_iou"]
+    kept = load_heatmaps(tmp_path / r["heatmaps"])["test"][0]
+    best = int(np.flatnonzero(kept.idx == row["best_verified_placement"])[0])
+    assert kept.in_cage[best] and row["best_verified_q_cl"] == kept.q_cl[best]
+    assert 0 <= row["best_verified_robust"] <= 1  # the fraction of the 8 poses in C_cage
+    assert row["tightest_verified_robust"] <= row["best_verified_robust"]
+    assert r["mean_best_verified_robust"] == row["best_verified_robust"]
+
+
 def test_placement_heatmaps_with_a_relative_threshold(tmp_path, tiny_checkpoints):
     r = run_eval("placement", tmp_path, tiny_checkpoints, "task.grid=16", "task.n_objects=1",
                  "task.repeats=1", "task.threshold_mode=relative", "task.tune_objects=1")

@@ -63,6 +63,6 @@ def test_a_single_heatmap_is_refused_rather_than_given_no_interval(tmp_path):
     run = tmp_path / "run"
     run.mkdir()
     write_blob_heatmaps(run / "heatmaps.npz", n=1)
-    with pytest.raises(ValueError, match="budget 0: 1 of 1 heatmaps .* at least 2"):
+    with pytest.raises(ValueError, match=r"budget 0: 1 of 1 heatmaps .* at least 2"):
         main([str(run), "--out", str(tmp_path / "out")])
     assert not (tmp_path / "out").exists()

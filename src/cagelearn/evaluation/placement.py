@@ -57,9 +57,9 @@ from cagelearn.evaluation.region_rule import (
     RegionRule,
     ThresholdRule,
     compare_rules,
-    model_probability,
     region_confidence,
     region_iou,
+    rule_probability,
     tune_rules,
 )
 from cagelearn.evaluation.scenes import ObjectScenes, split_objects
@@ -533,8 +533,9 @@ class PlacementTask:
         by the rule's region model, or by ``p_cage`` for a threshold rule): its metrics and
         its figure panel (the certified and the labelled maps, the best placement, chosen by
         its robustness under the planner's perturbed object poses of ``seed``)."""
-        probability = (model_probability(rule.model, heat)
-                       if isinstance(rule, FittedRule | ExpectedIoURule) else heat.p_cage)
+        probability = rule_probability(rule, heat)
+        if probability is None:
+            probability = heat.p_cage
         tools = [heat.grid.tools[k] for k in heat.idx]
         label = placement_labeller(heat.scene.record.disks, tools)
         start = time.perf_counter()

@@ -263,13 +263,20 @@ paper PC-band's val objects ranked 41-72 the flagged ones scored 0.46 and the ot
 (docs/eval_pipeline_tasks.md)."""
 
 
+def rule_probability(rule: RegionRule, heat: PlacementScores) -> NDArray[np.float64] | None:
+    """``rule``'s region model's ``P(C_cage)`` on ``heat`` ``(B,)`` (None for a threshold
+    rule, which has no model)."""
+    if isinstance(rule, FittedRule | ExpectedIoURule):
+        return model_probability(rule.model, heat)
+    return None
+
+
 def region_confidence(rule: RegionRule, heat: PlacementScores, region: NDArray[np.bool_],
                       ) -> float | None:
     """The expected IoU of ``rule``'s ``region`` on ``heat`` under the rule's own region model
     (the rule's estimate of how well it placed; None for a threshold rule, which has none)."""
-    if isinstance(rule, FittedRule | ExpectedIoURule):
-        return expected_iou(model_probability(rule.model, heat), region)
-    return None
+    probability = rule_probability(rule, heat)
+    return None if probability is None else expected_iou(probability, region)
 
 
 def tune_rule(mode: str, tuning: list[PlacementScores], model: RegionModel | None = None,

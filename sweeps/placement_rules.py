@@ -41,6 +41,12 @@ from cagelearn.report.seeds import t_interval
 REFERENCE = "expected_iou"
 
 
+def mean_interval(values: list[float | None]) -> dict[str, float]:
+    """Mean and Student-t 95 % interval of the known ``values``."""
+    mean, _, low, high = t_interval([v for v in values if v is not None])
+    return {"mean": mean, "low": low, "high": high}
+
+
 def paired_interval(a: list[float | None], b: list[float | None]) -> dict[str, float | int]:
     """Mean and Student-t 95 % interval of ``a - b`` over the items where both are known."""
     d = [x - y for x, y in zip(a, b, strict=True) if x is not None and y is not None]

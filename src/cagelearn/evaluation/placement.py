@@ -377,8 +377,7 @@ class PlacementTask:
             pipe = pipe.with_threshold(rule.threshold)
         elif mode in MODEL_MODES:  # its features need the clearance network on every placement
             pipe = pipe.with_threshold(WORST_CASE_THRESHOLD)
-        test_scenes = self._scenes(context, self.split, self.n_objects, self.skip_objects)
-        test = self._heatmaps(pipe, test_scenes, np.random.default_rng(context.seed), self.split)
+        test = self.split_heatmaps(context, pipe)
         save_heatmaps(context.out_dir / HEATMAPS_FILE,
                       {self.tune_split: tuning, self.split: test} if tuning else {self.split: test})
         rows, panels = [], []
@@ -425,6 +424,13 @@ class PlacementTask:
         if rules:
             results["rules"] = compare_rules(rules, test)
         return results
+
+    def split_heatmaps(self, context: EvalContext, pipe: CagePipeline) -> list[HeatmapScene]:
+        """The heatmaps :meth:`run` scores: the ``split`` objects ranked ``skip_objects + 1``
+        to ``skip_objects + n_objects`` by their partial cages, each beside a base
+        configuration drawn from ``context.seed`` (the same seed, the same heatmaps)."""
+        scenes = self._scenes(context, self.split, self.n_objects, self.skip_objects)
+        return self._heatmaps(pipe, scenes, np.random.default_rng(context.seed), self.split)
 
     def _shipped_region_model(self, context: EvalContext, needed: bool
                               ) -> ShippedRegionModel | None:

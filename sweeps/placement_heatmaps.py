@@ -5,10 +5,10 @@ The heatmaps are those ``python eval.py task=placement data_root=DATA_ROOT task.
 task.n_objects=N task.skip_objects=K seed=SEED`` scores (the same base configurations for the
 same seed; :meth:`cagelearn.evaluation.placement.PlacementTask.split_heatmaps`), without its
 timings, figure and verification: per heatmap the pipeline's raw outputs, the tools' clearance
-and the labeller's truth on every collision-free placement (about 10 s each here). Writes one
-``heatmaps.npz`` of :func:`cagelearn.evaluation.placement.save_heatmaps` (split ``SPLIT``),
-atomically, and beside it ``FILE`` with the suffix ``.json``: where the heatmaps come from (the
-dataset, split, ranks, seed and the networks' sha256 and views), which
+and the labeller's truth on every collision-free placement (10-20 s a heatmap here at 64 x 64).
+Writes one ``heatmaps.npz`` of :func:`cagelearn.evaluation.placement.save_heatmaps` (split
+``SPLIT``), atomically, and beside it ``FILE`` with the suffix ``.json``: where the heatmaps come
+from (the dataset, split, ranks, seed, grid, and the networks' sha256 and views), which
 ``python -m sweeps.region_model`` checks before it fits on them. An existing ``FILE`` is kept and
 the job skipped.
 """

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,12 +41,12 @@ from cagelearn.evaluation.region_rule import (
     RegionModel,
     expected_iou,
     expected_iou_region,
-    fit_logistic,
+    fit_region_model,
     heatmap_features,
     region_iou,
 )
 from cagelearn.evaluation.shipped_region import load_region_model
-from sweeps.placement_rules import mean_interval, paired_interval
+from sweeps.placement_rules import interval_text, mean_interval, paired_interval
 
 FEATURE_LEVERS = ("quadratic", "collision_distance", "top_distance", "neighbour_max")
 SIZE_RIDGE = 1.0  # on the standardised heatmap statistics of the size correction
@@ -89,16 +88,6 @@ def lever_features(heat: StoredHeatmap, lever: str, model: RegionModel) -> NDArr
         grid = _on_grid(heat, logit, INVALID_LOGIT)
         return np.column_stack([base, ndimage.maximum_filter(grid, 3).reshape(-1)[heat.idx]])
     raise ValueError(f"unknown lever {lever!r}")
-
-
-def fit_features(features: list[NDArray], truths: list[NDArray]
-                 ) -> Callable[[NDArray], NDArray[np.float64]]:
-    """``P(C_cage)`` of a ridge logistic regression on standardised ``features``."""
-    x = np.concatenate(features)
-    mean, scale = x.mean(0), x.std(0)
-    scale = np.where(scale > 0, scale, 1.0)
-    weights, bias = fit_logistic((x - mean) / scale, np.concatenate(truths))
-    return lambda f: 1.0 / (1.0 + np.exp(-((f - mean) / scale @ weights + bias)))
 
 
 def top_k_ious(probability: NDArray[np.float64], truth: NDArray[np.bool_]) -> NDArray[np.float64]:
@@ -147,7 +136,7 @@ def grid_maps(heat: StoredHeatmap, model: RegionModel) -> NDArray[np.float32]:
     z = (heatmap_features(heat) - model.mean) / model.scale
     maps = np.zeros((6, g * g), dtype=np.float32)
     maps[0] = INVALID_LOGIT
-    maps[0, heat.idx] = np.clip(z @ model.weights + model.bias, -LOGIT_CLIP, LOGIT_CLIP)
+    maps[0, heat.idx] = np.clip(shipped_logit(heat, model), -LOGIT_CLIP, LOGIT_CLIP)
     maps[1:5, heat.idx] = z.T
     maps[5, heat.idx] = 1.0
     return maps.reshape(6, g, g)
@@ -201,14 +190,15 @@ def cnn_probability(net: RegionNet, heat: StoredHeatmap, model: RegionModel
     return p.reshape(-1).numpy().astype(np.float64)[heat.idx]
 
 
-def cross_validate(heats: list[StoredHeatmap], model: RegionModel, folds: int, seed: int,
-                   cnn_steps: int = 0, cnn_channels: int = 16) -> dict[str, list[float | None]]:
-    """Per lever, the IoU of each heatmap when the lever was fit on the other folds."""
+def cross_validate(heats: list[StoredHeatmap], model: RegionModel, shipped: list[NDArray],
+                   curves: list[NDArray], folds: int, seed: int, cnn_steps: int = 0,
+                   cnn_channels: int = 16) -> dict[str, list[float | None]]:
+    """Per lever, the IoU of each heatmap when the lever was fit on the other folds;
+    ``shipped``: the shipped ``model``'s probabilities per heatmap, ``curves`` their
+    :func:`top_k_ious`."""
     fold = np.random.default_rng(seed).permutation(len(heats)) % folds
     levers = ("refit", *FEATURE_LEVERS)
     features = {lever: [lever_features(h, lever, model) for h in heats] for lever in levers}
-    shipped = [model.probability(heatmap_features(h)) for h in heats]
-    curves = [top_k_ious(p, h.in_cage) for p, h in zip(shipped, heats, strict=True)]
     stats = np.stack([size_statistics(p) for p in shipped])
     best_log_ratio = np.array([np.log(np.argmax(c) + 1) for c in curves]) - stats[:, 0]
     ious: dict[str, list[float | None]] = {name: [None] * len(heats)
@@ -218,10 +208,10 @@ def cross_validate(heats: list[StoredHeatmap], model: RegionModel, folds: int, s
     for f in range(folds):
         fit, held = np.flatnonzero(fold != f), np.flatnonzero(fold == f)
         for lever in levers:
-            probability = fit_features([features[lever][i] for i in fit],
-                                       [heats[i].in_cage for i in fit])
+            fitted = fit_region_model([features[lever][i] for i in fit],
+                                      [heats[i].in_cage for i in fit])
             for i in held:
-                region = expected_iou_region(probability(features[lever][i]))
+                region = expected_iou_region(fitted.probability(features[lever][i]))
                 ious[lever][i] = region_iou(region, heats[i].in_cage)
         mean, scale = stats[fit].mean(0), stats[fit].std(0) + 1e-12
         a = np.column_stack([(stats[fit] - mean) / scale, np.ones(fit.size)])
@@ -241,8 +231,8 @@ def cross_validate(heats: list[StoredHeatmap], model: RegionModel, folds: int, s
 
 def levers(heats: list[StoredHeatmap], folds: int = 5, seed: int = 0, cnn_steps: int = 0,
            cnn_channels: int = 16) -> dict[str, Any]:
-    """The figures of the module docstring: ``{name: {mean, low, high[, minus, minus_what]}}``
-    plus each heatmap's IoUs (``iou``)."""
+    """The figures of the module docstring: ``{name: {mean, low, high[, minus, minus_what,
+    minus_shipped]}}`` plus each heatmap's IoUs (``iou``)."""
     model = load_region_model().model
     shipped_p = [model.probability(heatmap_features(h)) for h in heats]
     per = {"shipped": [region_iou(expected_iou_region(p), h.in_cage)
@@ -251,7 +241,8 @@ def levers(heats: list[StoredHeatmap], folds: int = 5, seed: int = 0, cnn_steps:
     per["oracle_size"] = [float(c[int(h.in_cage.sum()) - 1]) for c, h in
                           zip(curves, heats, strict=True)]
     per["oracle_best_k"] = [float(c.max()) for c in curves]
-    per |= cross_validate(heats, model, folds, seed, cnn_steps, cnn_channels)
+    per |= cross_validate(heats, model, shipped_p, curves, folds, seed, cnn_steps,
+                          cnn_channels)
     rows: dict[str, Any] = {}
     for name, values in per.items():
         rows[name] = mean_interval(values)
@@ -260,6 +251,8 @@ def levers(heats: list[StoredHeatmap], folds: int = 5, seed: int = 0, cnn_steps:
         if against:
             rows[name] |= {"minus_what": against,
                            "minus": paired_interval(values, per[against])}
+        if against == "refit":  # the cross-validated levers, also against the default
+            rows[name]["minus_shipped"] = paired_interval(values, per["shipped"])
     return {"n": len(heats), "folds": folds, "seed": seed, "cnn_steps": cnn_steps,
             "median_true_region": float(np.median([h.in_cage.sum() for h in heats])),
             "rows": rows, "iou": per, "objects": [h.object_id for h in heats]}
@@ -269,14 +262,12 @@ def report(results: dict[str, Any]) -> str:
     """The markdown table of :func:`levers`' results."""
     lines = [f"{results['n']} heatmaps (median true region {results['median_true_region']:.0f} "
              f"placements), {results['folds']}-fold cross-validation", "",
-             "| rule | mean IoU [95 %] | paired difference |", "|---|---|---|"]
+             "| rule | mean IoU [95 %] | paired difference | vs shipped |", "|---|---|---|---|"]
     for name, row in results["rows"].items():
-        diff = ""
-        if "minus" in row:
-            d = row["minus"]
-            diff = f"{d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] vs {row['minus_what']}"
+        diff = f"{interval_text(row['minus'])} vs {row['minus_what']}" if "minus" in row else ""
+        shipped = interval_text(row["minus_shipped"]) if "minus_shipped" in row else ""
         lines.append(f"| {name} | {row['mean']:.3f} [{row['low']:.3f}, {row['high']:.3f}] "
-                     f"| {diff} |")
+                     f"| {diff} | {shipped} |")
     return "\n".join(lines) + "\n"
 
 

@@ -92,7 +92,8 @@ def tuning_curve(tuning: list[StoredHeatmap], counts: list[int], repeats: int, s
     return curve
 
 
-def _interval(d: dict[str, float | int]) -> str:
+def interval_text(d: dict[str, float | int]) -> str:
+    """``+mean [+low, +high]`` of a :func:`paired_interval`."""
     return f"{d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}]"
 
 
@@ -111,7 +112,7 @@ def report(runs: dict[str, dict[str, Any]], curves: dict[str, dict[int, dict[str
     for name, scored in runs.items():
         n = len(scored[reference]["iou"])
         means = [f"{scored[m]['mean_iou']:.3f}" if m in scored else "–" for m in names]
-        diffs = [_interval(scored[m]["minus_reference"]) if m in scored else "–"
+        diffs = [interval_text(scored[m]["minus_reference"]) if m in scored else "–"
                  for m in names if m != reference]
         lines.append(f"| {name} ({n}) | {' | '.join(means)} | {' | '.join(diffs)} |")
     columns, rule = _columns(list(THRESHOLD_MODES), reference)
@@ -120,7 +121,7 @@ def report(runs: dict[str, dict[str, Any]], curves: dict[str, dict[int, dict[str
         for n, rows in curve.items():
             means = [f"{rows[m]['mean']:.3f} ± {rows[m]['sd_over_splits']:.3f}"
                      for m in THRESHOLD_MODES]
-            diffs = [_interval(rows[m]["minus_reference"])
+            diffs = [interval_text(rows[m]["minus_reference"])
                      for m in THRESHOLD_MODES if m != reference]
             lines.append(f"| {n} | {' | '.join(means)} | {' | '.join(diffs)} |")
     return "\n".join(lines) + "\n"

@@ -108,6 +108,9 @@ def test_placement_levers_know_their_ceilings_and_find_a_separable_region(tmp_pa
     assert iou["refit"].mean() > 0.95
     assert results["rows"]["refit"]["minus_what"] == "shipped"
     assert results["rows"]["quadratic"]["minus_what"] == "refit"
+    cnn = results["rows"]["grid_cnn"]["minus_shipped"]  # a lever also against the default
+    assert cnn["mean"] == pytest.approx(np.mean(iou["grid_cnn"] - iou["shipped"]))
+    assert "minus_shipped" not in results["rows"]["refit"]  # its "minus" is already that
     assert (tmp_path / "levers" / "placement_levers.md").is_file()
     with pytest.raises(SystemExit, match="cannot make 20 folds"):
         levers_main([str(heatmaps), "--folds", "20", "--out", str(tmp_path / "x")])
